@@ -1,0 +1,30 @@
+# Settings for amppi's own tests, examples and benchmarks (never imposed on consumers):
+# warnings, and the helpers that declare a test or a benchmark in one line.
+include_guard(GLOBAL)
+
+add_library(amppi_project_warnings INTERFACE)
+target_compile_options(amppi_project_warnings INTERFACE -Wall -Wextra -Wpedantic
+  $<$<BOOL:${AMPPI_WARNINGS_AS_ERRORS}>:-Werror>)
+
+# amppi_add_test(NAME name SOURCES a.cpp ... [LIBS lib ...] [LABELS l ...])
+function(amppi_add_test)
+  cmake_parse_arguments(arg "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  find_package(GTest REQUIRED)
+  add_executable(${arg_NAME} ${arg_SOURCES})
+  target_link_libraries(${arg_NAME} PRIVATE amppi::core ${arg_LIBS} GTest::gtest GTest::gtest_main
+                        amppi_project_warnings)
+  add_test(NAME ${arg_NAME} COMMAND ${arg_NAME})
+  if(NOT arg_TIMEOUT)
+    set(arg_TIMEOUT 600)
+  endif()
+  set_tests_properties(${arg_NAME} PROPERTIES TIMEOUT ${arg_TIMEOUT} LABELS "${arg_LABELS}")
+endfunction()
+
+# amppi_add_benchmark(NAME name SOURCES a.cpp ... [LIBS lib ...])
+function(amppi_add_benchmark)
+  cmake_parse_arguments(arg "" "NAME" "SOURCES;LIBS" ${ARGN})
+  find_package(benchmark REQUIRED)
+  add_executable(${arg_NAME} ${arg_SOURCES})
+  target_link_libraries(${arg_NAME} PRIVATE amppi::core ${arg_LIBS} benchmark::benchmark
+                        amppi_project_warnings)
+endfunction()

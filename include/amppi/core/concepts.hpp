@@ -1,0 +1,97 @@
+// The two plug-in points of the solver: what a Model (a stateful simulator one thread owns) and a
+// Cost (the score of what the model did) must provide. Each concept has a static_assert
+// companion that names the missing piece in one line.
+#pragma once
+
+#include <concepts>
+#include <type_traits>
+
+#include <Eigen/Core>
+
+namespace amppi {
+
+/// An input is a fixed-size Eigen column vector of doubles, so a rollout never allocates.
+template <class U>
+concept FixedInputVector =
+    std::is_base_of_v<Eigen::MatrixBase<U>, U> && std::same_as<typename U::Scalar, double> &&
+    (U::ColsAtCompileTime == 1) && (U::RowsAtCompileTime > 0);
+
+/// A Model is a simulator the solver copies once per worker thread.
+///
+/// Minimum API:
+/// - `using State = ...;` any copyable type (the cost reads it);
+/// - `using Input = Eigen::Matrix<double, n, 1>;`
+/// - `void reset(const State& x)`: start a rollout from x, bit-for-bit repeatably;
+/// - `void step(const Input& u, double dt)`: advance one step of dt under u;
+/// - `const State& state() const` (or anything convertible to it).
+///
+/// The copy constructor must build an independent simulator: copies share nothing mutable.
+template <class M>
+concept Model = std::copy_constructible<M> && requires { typename M::State; typename M::Input; } &&
+    std::copyable<typename M::State> && FixedInputVector<typename M::Input> &&
+    requires(M m, const M cm, const typename M::State& x, const typename M::Input& u, double dt) {
+      m.reset(x);
+      m.step(u, dt);
+      { cm.state() } -> std::convertible_to<const typename M::State&>;
+    };
+
+/// A Cost scores a model's rollout: the sum of `stage(x, u, t)` over the steps (x after the
+/// step, u the input applied, t the time at the start of the step) plus `terminal(x_N)`.
+/// References, weights and modes live in the cost; the solver copies it at each update.
+template <class C, class M>
+concept CostFor = std::copy_constructible<C> &&
+    requires(const C c, const typename M::State& x, const typename M::Input& u, double t) {
+      { c.stage(x, u, t) } -> std::convertible_to<double>;
+      { c.terminal(x) } -> std::convertible_to<double>;
+    };
+
+namespace detail {
+
+/// Checks a Model piece by piece so that the first missing requirement is the one reported.
+template <class M>
+constexpr bool check_model() {
+  static_assert(requires { typename M::State; }, "amppi: a Model needs a nested type `State`");
+  static_assert(requires { typename M::Input; }, "amppi: a Model needs a nested type `Input`");
+  if constexpr (requires {
+                  typename M::State;
+                  typename M::Input;
+                }) {
+    static_assert(FixedInputVector<typename M::Input>,
+                  "amppi: Model::Input must be a fixed-size Eigen column vector of double, "
+                  "e.g. Eigen::Matrix<double, 2, 1>");
+    static_assert(std::copyable<typename M::State>, "amppi: Model::State must be copyable");
+    static_assert(std::copy_constructible<M>,
+                  "amppi: a Model must be copy constructible (the solver copies it per thread)");
+    static_assert(requires(M m, const typename M::State& x) { m.reset(x); },
+                  "amppi: a Model needs `void reset(const State&)`");
+    static_assert(requires(M m, const typename M::Input& u, double dt) { m.step(u, dt); },
+                  "amppi: a Model needs `void step(const Input&, double dt)`");
+    static_assert(
+        requires(const M cm) {
+          { cm.state() } -> std::convertible_to<const typename M::State&>;
+        },
+        "amppi: a Model needs `const State& state() const`");
+  }
+  return true;
+}
+
+/// Checks a Cost for a Model piece by piece, reporting the first missing requirement.
+template <class C, class M>
+constexpr bool check_cost() {
+  static_assert(std::copy_constructible<C>,
+                "amppi: a Cost must be copy constructible (the solver copies it per thread)");
+  static_assert(
+      requires(const C c, const typename M::State& x, const typename M::Input& u, double t) {
+        { c.stage(x, u, t) } -> std::convertible_to<double>;
+      },
+      "amppi: a Cost needs `double stage(const State&, const Input&, double t) const`");
+  static_assert(
+      requires(const C c, const typename M::State& x) {
+        { c.terminal(x) } -> std::convertible_to<double>;
+      },
+      "amppi: a Cost needs `double terminal(const State&) const`");
+  return true;
+}
+
+}  // namespace detail
+}  // namespace amppi

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The README's main command: installs what is missing, builds the examples, runs the door and
+# valve experiments and renders their plots. Logs and PNGs land in results/ (or $1).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install_deps.sh
+out=${1:-results}
+mkdir -p "$out"
+cmake --preset release -DAMPPI_BUILD_TESTS=OFF -DAMPPI_BUILD_BENCHMARKS=OFF
+cmake --build --preset release -j "$(nproc)"
+status=0
+for example in free_flight door valve valve_disturbance; do
+  exe=build/release/examples/$example/amppi_$example
+  if [ -x "$exe" ]; then
+    echo "== $example"
+    "$exe" --output "$out/$example.csv" || status=1
+  fi
+done
+if [ -f scripts/plot.py ]; then
+  /usr/bin/python3 scripts/plot.py "$out" || status=1
+fi
+exit $status
