@@ -1,0 +1,555 @@
+// Solver<Model, Cost>: the sampling-based optimizer of the paper's section III (MPPI, eq. (7)),
+// with iterations, caching, warm start, the hold window of section IV-D and smoothing.
+#pragma once
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <span>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "amppi/core/concepts.hpp"
+#include "amppi/core/config.hpp"
+#include "amppi/core/rng.hpp"
+#include "amppi/core/savgol.hpp"
+#include "amppi/core/thread_pool.hpp"
+
+namespace amppi {
+
+/// What one iteration of an update did.
+struct IterationStats {
+  double min_cost = 0.0;    ///< Lowest finite rollout cost J_min (NaN when none is finite).
+  double mean_cost = 0.0;   ///< Mean of the finite rollout costs (NaN when none is finite).
+  double max_cost = 0.0;    ///< Highest finite rollout cost (NaN when none is finite).
+  double effective_sample_size = 0.0;  ///< (sum w)^2 / sum w^2 of the weights used.
+  double lambda = 0.0;      ///< Temperature actually used: w = exp(-(J - J_min) / lambda).
+  int finite_rollouts = 0;  ///< Rollouts whose cost was finite (the others got weight 0).
+  int simulated_rollouts = 0;  ///< Rollouts simulated (cached ones of the same update are not).
+  bool mean_updated = false;   ///< False when no rollout was finite: the mean was kept.
+  double seconds = 0.0;        ///< Wall-clock time of the iteration.
+};
+
+namespace detail {
+
+/// Whether a state is free of NaN and infinity, where the type lets us tell: an Eigen type
+/// (allFinite()), a type with `bool all_finite() const`, one with an ADL `is_finite(x)`, or a
+/// floating-point number. Other types are taken as finite.
+template <class S>
+bool state_is_finite(const S& x) {
+  if constexpr (requires { { x.allFinite() } -> std::convertible_to<bool>; }) {
+    return x.allFinite();
+  } else if constexpr (requires { { x.all_finite() } -> std::convertible_to<bool>; }) {
+    return x.all_finite();
+  } else if constexpr (requires { { is_finite(x) } -> std::convertible_to<bool>; }) {
+    return is_finite(x);
+  } else if constexpr (std::is_floating_point_v<S>) {
+    return std::isfinite(x);
+  } else {
+    return true;
+  }
+}
+
+}  // namespace detail
+
+/// Model Predictive Path Integral optimizer over a Model and a Cost (see core/concepts.hpp).
+///
+/// Per update from (x0, t0): the mean input sequence (N steps of dt) is shifted by the time
+/// since the previous update; then, for each iteration, K input sequences
+/// u_k = clamp(mean + eps_k), eps_k ~ N(0, diag(noise_std^2)), are rolled out from x0 in one
+/// model copy per worker, their costs J_k = sum_i stage(x_{i+1}, u_i, t0 + i dt) + terminal(x_N)
+/// become weights w_k, and the mean moves by rho sum_k w_k (u_k - mean) (eq. (7)).
+///
+/// Determinism: the noise of rollout k is drawn from the stream keyed by
+/// (seed, update number, iteration, k), and all reductions run in a fixed order, so the result
+/// is bit-identical for any number of threads.
+///
+/// Warm start: the mean keeps its absolute timing. An update at t0 re-samples it with a
+/// zero-order hold: new step i takes the old input whose step contains t0 + i dt (plus a
+/// 1e-9 step tolerance), so a shift by a whole number of steps is an exact shift, and a
+/// fractional one keeps every input at the time it was planned for, rounded down to the new grid.
+/// Steps past the old end take `default_input`.
+///
+/// Hold window: with update(x0, t0, hold_until), the steps that start before hold_until
+/// (ceil((hold_until - t0) / dt) of them) get no noise and keep their value: what the rollouts
+/// simulate there is what the controller is already executing (section IV-D, Fig. 3).
+///
+/// Slots of an iteration: [0] the noise-free mean (if enabled), then the cached best sequences
+/// of the previous iteration (costs reused within an update: the model is deterministic, so
+/// their rollouts would give the same cost again; re-simulated after a shift), then sampled ones.
+///
+/// No heap allocation happens in the rollout loop after construction (the model's and cost's
+/// own code aside). The cost used by the rollouts is copied from `cost()` at each update, so a
+/// caller changes references and weights between updates through set_cost().
+template <class M, class C>
+class Solver {
+  static_assert(detail::check_model<M>(), "amppi::Solver: the first argument is not a Model");
+  static_assert(detail::check_cost<C, M>(), "amppi::Solver: the second argument is not a Cost");
+
+ public:
+  using ModelType = M;
+  using CostType = C;
+  using State = typename M::State;
+  using Input = typename M::Input;
+  static constexpr int input_size = Input::RowsAtCompileTime;
+
+  /// Throws std::invalid_argument for an invalid configuration (see SolverConfig::validate).
+  Solver(const M& model, const C& cost, const SolverConfig& config)
+      : config_(checked(config)),
+        cost_(cost),
+        steps_(static_cast<std::size_t>(config.steps)),
+        rollouts_(static_cast<std::size_t>(config.rollouts)),
+        pool_(config.threads),
+        x0_(model.state()) {
+    noise_std_ = config_.noise_std;
+    lower_ = config_.input_min.size() ? Input(config_.input_min)
+                                      : Input::Constant(-std::numeric_limits<double>::infinity());
+    upper_ = config_.input_max.size() ? Input(config_.input_max)
+                                      : Input::Constant(std::numeric_limits<double>::infinity());
+    default_input_ = config_.default_input.size() ? Input(config_.default_input) : Input::Zero();
+    default_input_ = default_input_.cwiseMax(lower_).cwiseMin(upper_);
+
+    noise_free_slots_ = config_.noise_free_sample ? 1 : 0;
+    const auto cache_target =
+        static_cast<std::size_t>(std::floor(config_.caching_fraction * config_.rollouts));
+    cache_size_ = std::min(cache_target, rollouts_ - std::min(rollouts_, noise_free_slots_ + 1));
+    if (config_.smoothing_window > 1) {
+      smoother_ = SavitzkyGolay(config_.smoothing_window, config_.smoothing_order);
+    }
+
+    mean_.assign(steps_, default_input_);
+    smoothed_.assign(steps_, default_input_);
+    samples_.assign(rollouts_ * steps_, default_input_);
+    costs_.assign(rollouts_, 0.0);
+    weights_.assign(rollouts_, 0.0);
+    order_.resize(rollouts_);
+    cache_inputs_.assign(cache_size_ * steps_, default_input_);
+    cache_costs_.assign(cache_size_, 0.0);
+    exponent_.assign(rollouts_, 0.0);
+    rollout_states_.reserve(steps_ + 1);
+    stats_.reserve(static_cast<std::size_t>(config_.iterations));
+
+    const std::size_t noise_count = steps_ * static_cast<std::size_t>(input_size);
+    workers_.reserve(static_cast<std::size_t>(config_.threads));
+    for (int w = 0; w < config_.threads; ++w) {
+      workers_.push_back(Worker{model, cost, std::vector<float>(noise_count),
+                                std::vector<float>(noise_count + 2)});
+    }
+    if (config_.record_rollouts) {
+      // States are copied in; reserve the storage now so the rollout loop does not grow it.
+      sample_states_.reserve(rollouts_ * (steps_ + 1));
+    }
+  }
+
+  Solver(const Solver&) = delete;
+  Solver& operator=(const Solver&) = delete;
+
+  /// One update from state x0 at time t0, with no hold window.
+  void update(const State& x0, double t0) {
+    update(x0, t0, -std::numeric_limits<double>::infinity());
+  }
+
+  /// One update from state x0 at time t0; steps starting before hold_until are held.
+  /// Throws std::invalid_argument for a non-finite x0 or t0, a NaN hold_until, or a t0 earlier
+  /// than the previous update's.
+  void update(const State& x0, double t0, double hold_until) {
+    if (!detail::state_is_finite(x0)) {
+      throw std::invalid_argument("amppi::Solver::update: x0 is not finite");
+    }
+    if (!std::isfinite(t0)) {
+      throw std::invalid_argument("amppi::Solver::update: t0 = " + to_string(t0) +
+                                  " (it should be finite)");
+    }
+    if (std::isnan(hold_until)) {
+      throw std::invalid_argument("amppi::Solver::update: hold_until is NaN");
+    }
+    if (has_mean_ && t0 < time_ - 1e-12) {
+      throw std::invalid_argument("amppi::Solver::update: t0 = " + to_string(t0) +
+                                  " is earlier than the previous update at " + to_string(time_) +
+                                  " (call reset() to start over)");
+    }
+    const auto update_start = Clock::now();
+    shift_to(t0);
+    const double dt = config_.dt;
+    const double held = std::ceil((hold_until - t0) / dt - 1e-9);
+    hold_steps_ = held <= 0.0 ? 0 : static_cast<std::size_t>(std::min<double>(held, steps_));
+    x0_ = x0;
+    for (auto& w : workers_) w.cost = cost_;
+    stats_.clear();
+    if (config_.record_rollouts) {
+      sample_states_.assign(rollouts_ * (steps_ + 1), x0);
+    }
+
+    for (int iteration = 0; iteration < config_.iterations; ++iteration) {
+      const auto start = Clock::now();
+      IterationStats s;
+      s.simulated_rollouts = sample_and_roll_out(static_cast<std::uint64_t>(iteration));
+      compute_weights(s);
+      if (s.finite_rollouts > 0) {
+        update_mean();
+        refill_cache();
+        s.mean_updated = true;
+      }
+      s.seconds = seconds_since(start);
+      stats_.push_back(s);
+    }
+    roll_out_mean();
+    ++updates_;
+    update_seconds_ = seconds_since(update_start);
+  }
+
+  /// The optimal input sequence after the last update: steps() inputs, the first applying over
+  /// [time(), time() + dt).
+  [[nodiscard]] const std::vector<Input>& inputs() const noexcept { return mean_; }
+  /// States of the rollout of inputs() from the last x0: steps() + 1 states, x0 first.
+  [[nodiscard]] const std::vector<State>& rollout() const noexcept { return rollout_states_; }
+  /// Cost of rollout() (NaN or infinite when the model or cost broke down along it).
+  [[nodiscard]] double rollout_cost() const noexcept { return rollout_cost_; }
+  /// Per-iteration statistics of the last update.
+  [[nodiscard]] const std::vector<IterationStats>& stats() const noexcept { return stats_; }
+  /// Wall-clock seconds of the last update, the optimal rollout included.
+  [[nodiscard]] double update_seconds() const noexcept { return update_seconds_; }
+  /// Time of inputs()[0]: t0 of the last update.
+  [[nodiscard]] double time() const noexcept { return time_; }
+  /// Number of held steps in the last update.
+  [[nodiscard]] std::size_t hold_steps() const noexcept { return hold_steps_; }
+  /// Number of updates so far.
+  [[nodiscard]] std::uint64_t updates() const noexcept { return updates_; }
+  /// Number of cached rollouts per iteration (floor(caching_fraction K), leaving room for the
+  /// noise-free and at least one sampled rollout).
+  [[nodiscard]] std::size_t cache_size() const noexcept { return cache_size_; }
+  [[nodiscard]] const SolverConfig& config() const noexcept { return config_; }
+
+  /// The cost that the next update copies into its rollouts.
+  [[nodiscard]] const C& cost() const noexcept { return cost_; }
+  void set_cost(const C& cost) { cost_ = cost; }
+
+  /// Costs and normalised weights (summing to 1) of the last iteration's rollouts.
+  [[nodiscard]] std::span<const double> costs() const noexcept { return costs_; }
+  [[nodiscard]] std::span<const double> weights() const noexcept { return weights_; }
+  /// Input sequence of rollout k of the last iteration.
+  [[nodiscard]] std::span<const Input> sample_inputs(std::size_t k) const {
+    check_rollout_index(k);
+    return {samples_.data() + k * steps_, steps_};
+  }
+  /// States of rollout k of the last iteration (steps() + 1, x0 first); needs record_rollouts.
+  [[nodiscard]] std::span<const State> sample_states(std::size_t k) const {
+    check_rollout_index(k);
+    if (!config_.record_rollouts) {
+      throw std::logic_error("amppi::Solver::sample_states: record_rollouts is off");
+    }
+    return {sample_states_.data() + k * (steps_ + 1), steps_ + 1};
+  }
+
+  /// Forgets the warm start: the next update starts from default_input everywhere.
+  void reset() {
+    has_mean_ = false;
+    cache_valid_ = false;
+    std::fill(mean_.begin(), mean_.end(), default_input_);
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  struct Worker {
+    M model;
+    C cost;
+    std::vector<float> noise;
+    std::vector<float> scratch;
+  };
+
+  static const SolverConfig& checked(const SolverConfig& config) {
+    config.validate(input_size);
+    return config;
+  }
+  static std::string to_string(double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  }
+  static double seconds_since(Clock::time_point start) {
+    return std::chrono::duration<double>(Clock::now() - start).count();
+  }
+  void check_rollout_index(std::size_t k) const {
+    if (k >= rollouts_) {
+      throw std::out_of_range("amppi::Solver: rollout " + std::to_string(k) + " of " +
+                              std::to_string(rollouts_));
+    }
+  }
+
+  [[nodiscard]] Input clamp(const Input& u) const { return u.cwiseMax(lower_).cwiseMin(upper_); }
+
+  /// Zero-order-hold re-sampling of a sequence onto the grid starting `shift` steps later.
+  void shift_sequence(Input* sequence, double shift) const {
+    for (std::size_t i = 0; i < steps_; ++i) {
+      const double source = std::floor(shift + static_cast<double>(i) + 1e-9);
+      sequence[i] = source < static_cast<double>(steps_)
+                        ? sequence[static_cast<std::size_t>(source)]
+                        : default_input_;
+    }
+  }
+
+  void shift_to(double t0) {
+    if (!has_mean_) {
+      std::fill(mean_.begin(), mean_.end(), default_input_);
+      has_mean_ = true;
+      cache_valid_ = false;
+      time_ = t0;
+      return;
+    }
+    const double shift = std::max(0.0, (t0 - time_) / config_.dt);
+    // Sources are never before their targets (shift >= 0), so the in-place pass is safe.
+    shift_sequence(mean_.data(), shift);
+    for (std::size_t c = 0; c < cache_size_ && cache_valid_; ++c) {
+      shift_sequence(cache_inputs_.data() + c * steps_, shift);
+    }
+    cache_costs_known_ = false;  // new x0: cached sequences must be rolled out again
+    time_ = t0;
+  }
+
+  /// Fills the input sequences of all slots and rolls out those whose cost is not known.
+  int sample_and_roll_out(std::uint64_t iteration) {
+    const std::size_t cache_begin = noise_free_slots_;
+    const std::size_t cache_end = cache_begin + (cache_valid_ ? cache_size_ : 0);
+    const bool reuse_cached_costs = cache_costs_known_ && !config_.record_rollouts;
+    const std::size_t chunk =
+        std::max<std::size_t>(1, rollouts_ / (static_cast<std::size_t>(pool_.size()) * 8));
+    pool_.parallel_for(rollouts_, chunk, [&](int w, std::size_t begin, std::size_t end) {
+      Worker& worker = workers_[static_cast<std::size_t>(w)];
+      for (std::size_t k = begin; k < end; ++k) {
+        Input* u = samples_.data() + k * steps_;
+        if (k < cache_begin) {
+          std::copy(mean_.begin(), mean_.end(), u);  // the mean is kept within the bounds
+        } else if (k < cache_end) {
+          const Input* cached = cache_inputs_.data() + (k - cache_begin) * steps_;
+          std::copy(cached, cached + steps_, u);
+          // The held part is the mean's, whatever the cached sequence had there.
+          std::copy(mean_.begin(), mean_.begin() + static_cast<std::ptrdiff_t>(hold_steps_), u);
+          if (reuse_cached_costs) {
+            costs_[k] = cache_costs_[k - cache_begin];
+            continue;
+          }
+        } else {
+          sample(worker, StreamKey{config_.seed, updates_, iteration, k}, u);
+        }
+        costs_[k] = simulate(worker, u, state_record(k));
+      }
+    });
+    std::size_t simulated = rollouts_;
+    if (reuse_cached_costs) simulated -= cache_end - cache_begin;
+    return static_cast<int>(simulated);
+  }
+
+  State* state_record(std::size_t k) {
+    return config_.record_rollouts ? sample_states_.data() + k * (steps_ + 1) : nullptr;
+  }
+
+  void sample(Worker& worker, const StreamKey& key, Input* u) const {
+    NormalStream(key).fill(worker.noise.data(), worker.noise.size(), worker.scratch.data());
+    for (std::size_t i = 0; i < hold_steps_; ++i) u[i] = mean_[i];
+    const float* eps = worker.noise.data();
+    for (std::size_t i = hold_steps_; i < steps_; ++i) {
+      const Eigen::Map<const Eigen::Matrix<float, input_size, 1>> noise(
+          eps + i * static_cast<std::size_t>(input_size));
+      u[i] = clamp(mean_[i] + noise_std_.cwiseProduct(noise.template cast<double>()));
+    }
+  }
+
+  /// Rolls out u from x0 in the worker's model; returns J (eq. (6)). Records states if asked.
+  double simulate(Worker& worker, const Input* u, State* record) const {
+    worker.model.reset(x0_);
+    if (record) record[0] = x0_;
+    double cost = 0.0;
+    for (std::size_t i = 0; i < steps_; ++i) {
+      worker.model.step(u[i], config_.dt);
+      const State& x = worker.model.state();
+      cost += worker.cost.stage(x, u[i], time_ + static_cast<double>(i) * config_.dt);
+      if (record) record[i + 1] = x;
+    }
+    cost += worker.cost.terminal(worker.model.state());
+    return cost;
+  }
+
+  /// Turns costs_ into normalised weights_ (see Weighting); non-finite costs get weight 0.
+  void compute_weights(IterationStats& s) {
+    const double inf = std::numeric_limits<double>::infinity();
+    double lo = inf, hi = -inf, sum = 0.0;
+    int finite = 0;
+    for (double j : costs_) {
+      if (!std::isfinite(j)) continue;
+      lo = std::min(lo, j);
+      hi = std::max(hi, j);
+      sum += j;
+      ++finite;
+    }
+    s.finite_rollouts = finite;
+    if (finite == 0) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      s.min_cost = s.mean_cost = s.max_cost = nan;
+      s.effective_sample_size = 0.0;
+      s.lambda = nan;
+      std::fill(weights_.begin(), weights_.end(), 0.0);
+      return;
+    }
+    s.min_cost = lo;
+    s.max_cost = hi;
+    s.mean_cost = sum / finite;
+    const double range = hi - lo;
+    // exponent_ holds (J - J_min) / range in [0, 1] (+inf for non-finite costs), so that every
+    // scheme is w = exp(-beta * exponent) with its own beta = range / lambda.
+    for (std::size_t k = 0; k < rollouts_; ++k) {
+      const double j = costs_[k];
+      exponent_[k] =
+          std::isfinite(j) ? (range > 0.0 ? (j - lo) / range : 0.0) : inf;
+    }
+    double beta = 0.0;
+    if (range > 0.0) {
+      switch (config_.weighting) {
+        case Weighting::fixed_lambda:
+          beta = range / config_.lambda;
+          break;
+        case Weighting::range_normalized:
+          beta = config_.inverse_temperature;
+          break;
+        case Weighting::adaptive:
+          beta = adaptive_beta(finite);
+          break;
+      }
+    }
+    const double ess = assign_weights(beta);
+    s.effective_sample_size = ess;
+    s.lambda = beta > 0.0 ? range / beta : inf;
+  }
+
+  /// weights_ = normalised exp(-beta * exponent_); returns the effective sample size.
+  double assign_weights(double beta) {
+    double total = 0.0;
+    for (std::size_t k = 0; k < rollouts_; ++k) {
+      const double e = exponent_[k];
+      const double w = std::isfinite(e) ? std::exp(-beta * e) : 0.0;
+      weights_[k] = w;
+      total += w;
+    }
+    double squares = 0.0;
+    for (double& w : weights_) {
+      w /= total;
+      squares += w * w;
+    }
+    return 1.0 / squares;
+  }
+
+  /// Bisection in log(beta) for ESS(beta) = target * finite; ESS falls as beta grows.
+  double adaptive_beta(int finite) {
+    const double target = config_.target_ess_fraction * finite;
+    const double tolerance = config_.ess_tolerance * finite;
+    double log_lo = std::log(1e-6), log_hi = std::log(1e6);
+    double beta = 1.0;
+    for (int i = 0; i < 100; ++i) {
+      beta = std::exp(0.5 * (log_lo + log_hi));
+      const double ess = assign_weights(beta);
+      if (std::abs(ess - target) <= tolerance) break;
+      (ess > target ? log_lo : log_hi) = std::log(beta);
+    }
+    return beta;
+  }
+
+  /// mean += rho sum_k w_k (u_k - mean) over the free steps (eq. (7)), then smoothing.
+  void update_mean() {
+    const double rho = config_.step_size;
+    const std::size_t free_steps = steps_ - hold_steps_;
+    const std::size_t chunk =
+        std::max<std::size_t>(1, free_steps / static_cast<std::size_t>(pool_.size()));
+    pool_.parallel_for(free_steps, chunk, [&](int, std::size_t begin, std::size_t end) {
+      for (std::size_t i = hold_steps_ + begin; i < hold_steps_ + end; ++i) {
+        Input weighted = Input::Zero();
+        for (std::size_t k = 0; k < rollouts_; ++k) {
+          if (weights_[k] != 0.0) weighted += weights_[k] * samples_[k * steps_ + i];
+        }
+        mean_[i] = clamp(mean_[i] + rho * (weighted - mean_[i]));
+      }
+    });
+    if (smoother_.enabled()) {
+      smoother_.smooth(mean_, smoothed_, hold_steps_);
+      // Edge fits may overshoot: clamp again so the mean stays within the bounds.
+      for (std::size_t i = hold_steps_; i < steps_; ++i) mean_[i] = clamp(smoothed_[i]);
+    }
+  }
+
+  /// Keeps the best cache_size_ finite rollouts of this iteration (ties: lower index first).
+  void refill_cache() {
+    if (cache_size_ == 0) return;
+    std::iota(order_.begin(), order_.end(), std::size_t{0});
+    const auto better = [&](std::size_t a, std::size_t b) {
+      const double ca = std::isfinite(costs_[a]) ? costs_[a] : std::numeric_limits<double>::infinity();
+      const double cb = std::isfinite(costs_[b]) ? costs_[b] : std::numeric_limits<double>::infinity();
+      return ca < cb || (ca == cb && a < b);
+    };
+    std::partial_sort(order_.begin(), order_.begin() + static_cast<std::ptrdiff_t>(cache_size_),
+                      order_.end(), better);
+    for (std::size_t c = 0; c < cache_size_; ++c) {
+      const std::size_t k = order_[c];
+      std::copy(samples_.begin() + static_cast<std::ptrdiff_t>(k * steps_),
+                samples_.begin() + static_cast<std::ptrdiff_t>((k + 1) * steps_),
+                cache_inputs_.begin() + static_cast<std::ptrdiff_t>(c * steps_));
+      cache_costs_[c] = costs_[k];
+    }
+    cache_valid_ = true;
+    cache_costs_known_ = true;
+  }
+
+  /// The optimal rollout: inputs() from x0, recorded in rollout_states_.
+  void roll_out_mean() {
+    rollout_states_.assign(steps_ + 1, x0_);
+    rollout_cost_ = simulate(workers_.front(), mean_.data(), rollout_states_.data());
+  }
+
+  SolverConfig config_;
+  C cost_;
+  std::size_t steps_;
+  std::size_t rollouts_;
+  ThreadPool pool_;
+  std::vector<Worker> workers_;
+
+  Input noise_std_ = Input::Zero();
+  Input lower_ = Input::Zero();
+  Input upper_ = Input::Zero();
+  Input default_input_ = Input::Zero();
+  std::size_t noise_free_slots_ = 0;
+  std::size_t cache_size_ = 0;
+  SavitzkyGolay smoother_;
+
+  State x0_;
+  double time_ = 0.0;
+  bool has_mean_ = false;
+  std::size_t hold_steps_ = 0;
+  std::uint64_t updates_ = 0;
+
+  std::vector<Input> mean_;
+  std::vector<Input> smoothed_;  // scratch: output of the smoother
+  std::vector<Input> samples_;   // K x N, rollout-major
+  std::vector<double> costs_;
+  std::vector<double> weights_;
+  std::vector<std::size_t> order_;
+  std::vector<double> exponent_;
+  std::vector<Input> cache_inputs_;  // cache_size_ x N
+  std::vector<double> cache_costs_;
+  bool cache_valid_ = false;
+  bool cache_costs_known_ = false;
+
+  std::vector<State> sample_states_;  // K x (N + 1) when record_rollouts
+  std::vector<State> rollout_states_;
+  double rollout_cost_ = 0.0;
+  std::vector<IterationStats> stats_;
+  double update_seconds_ = 0.0;
+};
+
+}  // namespace amppi

@@ -1,0 +1,441 @@
+// Tests of amppi::Solver: convergence on problems with a known answer, determinism, the hold
+// window, bounds, caching, weights, adaptive temperature, warm start and failure handling.
+#include "amppi/core/solver.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <numeric>
+#include <vector>
+
+#include "toy_models.hpp"
+
+namespace amppi {
+namespace {
+
+using testing::DoubleIntegrator;
+using testing::GoalCost;
+using testing::Pendulum;
+using testing::SwingUpCost;
+using testing::wrap_angle;
+using Input1 = Eigen::Matrix<double, 1, 1>;
+
+SolverConfig pendulum_config() {
+  SolverConfig cfg;
+  cfg.rollouts = 1000;
+  cfg.steps = 15;
+  cfg.dt = 0.05;
+  cfg.noise_std = Eigen::VectorXd::Constant(1, 1.0);
+  cfg.input_min = Eigen::VectorXd::Constant(1, -2.0);
+  cfg.input_max = Eigen::VectorXd::Constant(1, 2.0);
+  cfg.weighting = Weighting::fixed_lambda;
+  cfg.lambda = 1.0;
+  return cfg;
+}
+
+template <class S>
+bool bitwise_equal(const std::vector<S>& a, const std::vector<S>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(S)) == 0;
+}
+
+TEST(Solver, DrivesDoubleIntegratorToGoal) {
+  SolverConfig cfg;
+  cfg.rollouts = 256;
+  cfg.steps = 30;
+  cfg.dt = 0.05;
+  cfg.iterations = 2;
+  cfg.noise_std = Eigen::VectorXd::Constant(1, 2.0);
+  cfg.input_min = Eigen::VectorXd::Constant(1, -4.0);
+  cfg.input_max = Eigen::VectorXd::Constant(1, 4.0);
+  cfg.weighting = Weighting::adaptive;
+  Solver<DoubleIntegrator, GoalCost> solver(DoubleIntegrator{}, GoalCost{1.0}, cfg);
+  DoubleIntegrator plant;
+  double t = 0.0;
+  for (int i = 0; i < 100; ++i) {  // 5 s
+    solver.update(plant.state(), t);
+    plant.step(solver.inputs().front(), cfg.dt);
+    t += cfg.dt;
+  }
+  EXPECT_NEAR(plant.state()[0], 1.0, 0.03);
+  EXPECT_NEAR(plant.state()[1], 0.0, 0.05);
+}
+
+TEST(Solver, SwingsUpAndHoldsPendulum) {
+  const SolverConfig cfg = pendulum_config();
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  Pendulum plant;
+  plant.reset(Eigen::Vector2d(std::numbers::pi, 0.0));  // hanging still
+  int upright_since = -1;
+  double t = 0.0;
+  for (int step = 0; step < 200; ++step) {
+    solver.update(plant.state(), t);
+    plant.step(solver.inputs().front(), cfg.dt);
+    t += cfg.dt;
+    const bool upright = std::abs(wrap_angle(plant.state()[0])) < 0.1;
+    if (!upright) upright_since = -1;
+    else if (upright_since < 0) upright_since = step;
+  }
+  ASSERT_GE(upright_since, 0) << "not upright at the end";
+  EXPECT_LT(upright_since, 150) << "upright only from step " << upright_since;
+}
+
+std::vector<Input1> pendulum_inputs(int threads, std::uint64_t seed) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 300;
+  cfg.iterations = 3;
+  cfg.threads = threads;
+  cfg.seed = seed;
+  cfg.caching_fraction = 0.3;
+  cfg.weighting = Weighting::adaptive;
+  cfg.smoothing_window = 5;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  Pendulum plant;
+  plant.reset(Eigen::Vector2d(3.0, 0.0));
+  std::vector<Input1> all;
+  for (int step = 0; step < 5; ++step) {
+    solver.update(plant.state(), 0.05 * step, 0.05 * step + 0.1);
+    all.insert(all.end(), solver.inputs().begin(), solver.inputs().end());
+    plant.step(solver.inputs().front(), cfg.dt);
+  }
+  return all;
+}
+
+TEST(Solver, IsBitIdenticalForAnyThreadCount) {
+  const auto one = pendulum_inputs(1, 7);
+  EXPECT_TRUE(bitwise_equal(one, pendulum_inputs(2, 7)));
+  EXPECT_TRUE(bitwise_equal(one, pendulum_inputs(7, 7)));
+}
+
+TEST(Solver, DifferentSeedGivesDifferentSamples) {
+  EXPECT_FALSE(bitwise_equal(pendulum_inputs(1, 7), pendulum_inputs(1, 8)));
+}
+
+TEST(Solver, HoldWindowIsUntouchedByAnUpdate) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 200;
+  cfg.smoothing_window = 5;
+  cfg.record_rollouts = true;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  const Eigen::Vector2d x0(3.0, 0.0);
+  solver.update(x0, 0.0);
+  const std::vector<Input1> before = solver.inputs();
+  // Next update two steps later, holding until 0.1 + 0.1: steps 0..1 of the new grid held.
+  solver.update(x0, 0.1, 0.2);
+  ASSERT_EQ(solver.hold_steps(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(solver.inputs()[i][0], before[i + 2][0]) << "held step " << i << " changed";
+    for (std::size_t k = 0; k < 200; ++k) {
+      EXPECT_EQ(solver.sample_inputs(k)[i][0], before[i + 2][0]) << "noise in held step";
+    }
+  }
+  EXPECT_NE(solver.inputs()[2][0], before[4][0]) << "the free part should move";
+}
+
+TEST(Solver, HoldWindowRoundsPartialStepsUp) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 10;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(1.0, 0.0), 0.0, 0.07);  // 1.4 steps: the second step is held too
+  EXPECT_EQ(solver.hold_steps(), 2u);
+  solver.update(Eigen::Vector2d(1.0, 0.0), 0.05, 0.0);  // in the past: nothing held
+  EXPECT_EQ(solver.hold_steps(), 0u);
+  solver.update(Eigen::Vector2d(1.0, 0.0), 0.1, 100.0);  // beyond the horizon: all held
+  EXPECT_EQ(solver.hold_steps(), 15u);
+}
+
+TEST(Solver, SamplesRespectInputBounds) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 500;
+  cfg.noise_std = Eigen::VectorXd::Constant(1, 10.0);  // most samples hit a bound
+  cfg.input_min = Eigen::VectorXd::Constant(1, -0.5);
+  cfg.input_max = Eigen::VectorXd::Constant(1, 1.5);
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  for (std::size_t k = 0; k < 500; ++k) {
+    for (const auto& u : solver.sample_inputs(k)) {
+      ASSERT_GE(u[0], -0.5);
+      ASSERT_LE(u[0], 1.5);
+    }
+  }
+  for (const auto& u : solver.inputs()) {
+    EXPECT_GE(u[0], -0.5);
+    EXPECT_LE(u[0], 1.5);
+  }
+}
+
+TEST(Solver, WeightsSumToOneAndFavourLowCost) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 300;
+  for (Weighting w : {Weighting::fixed_lambda, Weighting::range_normalized, Weighting::adaptive}) {
+    cfg.weighting = w;
+    Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+    solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+    const auto weights = solver.weights();
+    const auto costs = solver.costs();
+    EXPECT_NEAR(std::accumulate(weights.begin(), weights.end(), 0.0), 1.0, 1e-12);
+    const auto best = std::min_element(costs.begin(), costs.end()) - costs.begin();
+    const auto heaviest = std::max_element(weights.begin(), weights.end()) - weights.begin();
+    EXPECT_EQ(best, heaviest);
+  }
+}
+
+TEST(Solver, RangeNormalisedWeightsFollowTheAuthorsFormula) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 50;
+  cfg.weighting = Weighting::range_normalized;
+  cfg.inverse_temperature = 20.0;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  const auto c = solver.costs();
+  const double lo = *std::min_element(c.begin(), c.end());
+  const double hi = *std::max_element(c.begin(), c.end());
+  double total = 0.0;
+  for (double j : c) total += std::exp(-20.0 * (j - lo) / (hi - lo));
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    EXPECT_NEAR(solver.weights()[k], std::exp(-20.0 * (c[k] - lo) / (hi - lo)) / total, 1e-14);
+  }
+}
+
+TEST(Solver, AdaptiveTemperatureReachesEffectiveSampleSizeTarget) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 400;
+  cfg.iterations = 3;
+  cfg.weighting = Weighting::adaptive;
+  for (double target : {0.05, 0.2, 0.5}) {
+    cfg.target_ess_fraction = target;
+    Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+    solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+    for (const auto& s : solver.stats()) {
+      // Tolerance: ess_tolerance (1 % of K) around the target.
+      EXPECT_NEAR(s.effective_sample_size / s.finite_rollouts, target, cfg.ess_tolerance)
+          << "target " << target;
+    }
+  }
+}
+
+TEST(Solver, NoiseFreeSampleIsTheMean) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 50;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  const std::vector<Input1> mean_before = solver.inputs();
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);  // same time: no shift
+  const auto first = solver.sample_inputs(0);
+  for (std::size_t i = 0; i < mean_before.size(); ++i) EXPECT_EQ(first[i][0], mean_before[i][0]);
+}
+
+TEST(Solver, CacheKeepsTheBestRollouts) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 100;
+  cfg.iterations = 2;
+  cfg.caching_fraction = 0.3;
+  cfg.record_rollouts = true;  // every slot simulated: costs can be compared
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  ASSERT_EQ(solver.cache_size(), 30u);
+  // One iteration first, to know what the best 30 of it are.
+  SolverConfig one = cfg;
+  one.iterations = 1;
+  Solver<Pendulum, SwingUpCost> first(Pendulum{}, SwingUpCost{}, one);
+  first.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  std::vector<double> best(first.costs().begin(), first.costs().end());
+  std::sort(best.begin(), best.end());
+  best.resize(30);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  // Slots 1..30 of the second iteration hold the best 30 of the first, in order of cost.
+  for (std::size_t c = 0; c < 30; ++c) EXPECT_EQ(solver.costs()[1 + c], best[c]) << c;
+  EXPECT_EQ(solver.stats()[1].simulated_rollouts, 100);
+}
+
+TEST(Solver, CachedRolloutsAreNotSimulatedAgainWithinAnUpdate) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 100;
+  cfg.iterations = 3;
+  cfg.caching_fraction = 0.3;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  EXPECT_EQ(solver.stats()[0].simulated_rollouts, 100);
+  EXPECT_EQ(solver.stats()[1].simulated_rollouts, 70);
+  EXPECT_EQ(solver.stats()[2].simulated_rollouts, 70);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.05);  // new x0 and a shift: the cache is re-run
+  EXPECT_EQ(solver.stats()[0].simulated_rollouts, 100);
+}
+
+TEST(Solver, WarmStartShiftsByWholeSteps) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 100;
+  cfg.default_input = Eigen::VectorXd::Constant(1, 0.25);
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  const std::vector<Input1> before = solver.inputs();
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.15, 0.15 + 0.75);  // 3 steps on, 15 held: no change
+  for (std::size_t i = 0; i + 3 < 15; ++i) EXPECT_EQ(solver.inputs()[i][0], before[i + 3][0]);
+  for (std::size_t i = 12; i < 15; ++i) EXPECT_EQ(solver.inputs()[i][0], 0.25);
+}
+
+TEST(Solver, WarmStartHoldsInputsForFractionalShifts) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 100;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  const std::vector<Input1> before = solver.inputs();
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.06, 10.0);  // 1.2 steps on: step i takes old 1 + i
+  for (std::size_t i = 0; i + 1 < 15; ++i) EXPECT_EQ(solver.inputs()[i][0], before[i + 1][0]);
+}
+
+TEST(Solver, RejectsTimeGoingBackwards) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 10;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 1.0);
+  EXPECT_THROW(solver.update(Eigen::Vector2d(2.0, 0.0), 0.5), std::invalid_argument);
+  solver.reset();
+  EXPECT_NO_THROW(solver.update(Eigen::Vector2d(2.0, 0.0), 0.5));
+}
+
+/// A cost that is NaN for inputs above a threshold, or always.
+struct PartlyBrokenCost {
+  double nan_above = 0.0;
+  [[nodiscard]] double stage(const Eigen::Vector2d& x, const Input1& u, double) const {
+    if (u[0] > nan_above) return std::numeric_limits<double>::quiet_NaN();
+    return x.squaredNorm();
+  }
+  [[nodiscard]] double terminal(const Eigen::Vector2d&) const { return 0.0; }
+};
+
+TEST(Solver, NonFiniteRolloutsGetZeroWeight) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 200;
+  Solver<Pendulum, PartlyBrokenCost> solver(Pendulum{}, PartlyBrokenCost{0.5}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  int finite = 0;
+  for (std::size_t k = 0; k < 200; ++k) {
+    if (std::isfinite(solver.costs()[k])) ++finite;
+    else EXPECT_EQ(solver.weights()[k], 0.0);
+  }
+  EXPECT_EQ(solver.stats().back().finite_rollouts, finite);
+  EXPECT_GT(finite, 0);
+  for (const auto& u : solver.inputs()) EXPECT_TRUE(std::isfinite(u[0]));
+}
+
+TEST(Solver, KeepsTheMeanWhenNoRolloutIsFinite) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 50;
+  cfg.default_input = Eigen::VectorXd::Constant(1, 1.0);
+  Solver<Pendulum, PartlyBrokenCost> solver(Pendulum{}, PartlyBrokenCost{-10.0}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  EXPECT_FALSE(solver.stats().back().mean_updated);
+  EXPECT_EQ(solver.stats().back().finite_rollouts, 0);
+  for (const auto& u : solver.inputs()) EXPECT_EQ(u[0], 1.0);
+  for (double w : solver.weights()) EXPECT_EQ(w, 0.0);
+}
+
+TEST(Solver, SetCostChangesTheNextUpdate) {
+  SolverConfig cfg;
+  cfg.rollouts = 200;
+  cfg.steps = 20;
+  cfg.dt = 0.05;
+  cfg.noise_std = Eigen::VectorXd::Constant(1, 2.0);
+  Solver<DoubleIntegrator, GoalCost> solver(DoubleIntegrator{}, GoalCost{1.0}, cfg);
+  solver.update(Eigen::Vector2d::Zero(), 0.0);
+  EXPECT_GT(solver.inputs().front()[0], 0.0);
+  solver.set_cost(GoalCost{-1.0});
+  solver.reset();
+  solver.update(Eigen::Vector2d::Zero(), 0.0);
+  EXPECT_LT(solver.inputs().front()[0], 0.0);
+  EXPECT_EQ(solver.cost().goal, -1.0);
+}
+
+TEST(Solver, RolloutIsTheOptimalSequenceFromX0) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 100;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  const Eigen::Vector2d x0(2.0, 0.5);
+  solver.update(x0, 0.0);
+  ASSERT_EQ(solver.rollout().size(), 16u);
+  Pendulum replay;
+  replay.reset(x0);
+  EXPECT_EQ(solver.rollout().front(), x0);
+  for (std::size_t i = 0; i < 15; ++i) {
+    replay.step(solver.inputs()[i], cfg.dt);
+    EXPECT_EQ(solver.rollout()[i + 1], replay.state());
+  }
+  EXPECT_TRUE(std::isfinite(solver.rollout_cost()));
+}
+
+TEST(Solver, RejectsNonFiniteInitialState) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 10;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  try {
+    solver.update(Eigen::Vector2d(std::nan(""), 0.0), 0.0);
+    FAIL() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("x0"), std::string::npos) << e.what();
+  }
+}
+
+/// Each invalid field throws std::invalid_argument whose message names it and its value.
+struct InvalidCase {
+  const char* field;
+  const char* value;
+  void (*spoil)(SolverConfig&);
+};
+
+class SolverConfigValidation : public ::testing::TestWithParam<InvalidCase> {};
+
+TEST_P(SolverConfigValidation, ThrowsNamingTheField) {
+  SolverConfig cfg = pendulum_config();
+  GetParam().spoil(cfg);
+  try {
+    Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+    FAIL() << "no throw for " << GetParam().field;
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(GetParam().field), std::string::npos) << what;
+    EXPECT_NE(what.find(GetParam().value), std::string::npos) << what;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EachField, SolverConfigValidation,
+    ::testing::Values(
+        InvalidCase{"rollouts", "0", [](SolverConfig& c) { c.rollouts = 0; }},
+        InvalidCase{"steps", "0", [](SolverConfig& c) { c.steps = 0; }},
+        InvalidCase{"threads", "0", [](SolverConfig& c) { c.threads = 0; }},
+        InvalidCase{"iterations", "-1", [](SolverConfig& c) { c.iterations = -1; }},
+        InvalidCase{"dt", "0", [](SolverConfig& c) { c.dt = 0.0; }},
+        InvalidCase{"dt", "-0.1", [](SolverConfig& c) { c.dt = -0.1; }},
+        InvalidCase{"noise_std[0]", "-1", [](SolverConfig& c) { c.noise_std[0] = -1.0; }},
+        InvalidCase{"noise_std[0]", "nan", [](SolverConfig& c) { c.noise_std[0] = std::nan(""); }},
+        InvalidCase{"noise_std", "2 entries",
+                    [](SolverConfig& c) { c.noise_std = Eigen::VectorXd::Ones(2); }},
+        InvalidCase{"input_min[0]", "3", [](SolverConfig& c) { c.input_min[0] = 3.0; }},
+        InvalidCase{"input_min/input_max", "0/1",
+                    [](SolverConfig& c) { c.input_min.resize(0); }},
+        InvalidCase{"default_input[0]", "inf",
+                    [](SolverConfig& c) {
+                      c.default_input = Eigen::VectorXd::Constant(
+                          1, std::numeric_limits<double>::infinity());
+                    }},
+        InvalidCase{"lambda", "0", [](SolverConfig& c) { c.lambda = 0.0; }},
+        InvalidCase{"inverse_temperature", "-2",
+                    [](SolverConfig& c) { c.inverse_temperature = -2.0; }},
+        InvalidCase{"target_ess_fraction", "1.5",
+                    [](SolverConfig& c) { c.target_ess_fraction = 1.5; }},
+        InvalidCase{"step_size", "0", [](SolverConfig& c) { c.step_size = 0.0; }},
+        InvalidCase{"caching_fraction", "1", [](SolverConfig& c) { c.caching_fraction = 1.0; }},
+        InvalidCase{"caching_fraction", "-0.1",
+                    [](SolverConfig& c) { c.caching_fraction = -0.1; }},
+        InvalidCase{"smoothing_window", "4", [](SolverConfig& c) { c.smoothing_window = 4; }},
+        InvalidCase{"smoothing_window", "1",
+                    [](SolverConfig& c) {
+                      c.smoothing_window = 1;
+                      c.smoothing_order = 1;
+                    }},
+        InvalidCase{"smoothing_window", "21", [](SolverConfig& c) { c.smoothing_window = 21; }}));
+
+}  // namespace
+}  // namespace amppi
