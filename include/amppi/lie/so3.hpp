@@ -1,0 +1,198 @@
+// SO(3) for the control layer: hat/vee, Exp/Log (accurate near 0 and near pi), their Jacobians,
+// quaternion conversion, the exact attitude step under a body rate, and the attitude error of eq.
+// (9).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <cmath>
+
+namespace amppi::so3 {
+
+/// [w]_x: the skew-symmetric matrix with [w]_x a = w x a (paper, footnote 1).
+inline Eigen::Matrix3d hat(const Eigen::Vector3d& w) {
+  Eigen::Matrix3d m;
+  m << 0.0, -w.z(), w.y(),  //
+      w.z(), 0.0, -w.x(),   //
+      -w.y(), w.x(), 0.0;
+  return m;
+}
+
+/// (.)^vee, the inverse of hat. For a matrix that is not exactly skew it returns the vee of its
+/// skew-symmetric part, (M - M^T)^vee / 2, which is what eq. (9) and Log need.
+inline Eigen::Vector3d vee(const Eigen::Matrix3d& m) {
+  return 0.5 * Eigen::Vector3d(m(2, 1) - m(1, 2), m(0, 2) - m(2, 0), m(1, 0) - m(0, 1));
+}
+
+namespace detail {
+
+/// Below this squared angle the Rodrigues coefficients come from their Taylor series; the
+/// truncation error there is below 1e-17, so the series is exact to double precision and avoids
+/// the trigonometric calls on the hot path (controller substeps turn by ~1e-2 rad).
+inline constexpr double kSeriesAngleSquared = 1e-2;
+
+/// sin(t)/t and (1 - cos t)/t^2 as functions of x = t^2.
+struct RodriguesCoefficients {
+  double a;  ///< sin(t) / t
+  double b;  ///< (1 - cos t) / t^2
+};
+
+inline RodriguesCoefficients rodrigues(double x) {
+  if (x < kSeriesAngleSquared) {
+    const double a = 1.0 - x / 6.0 * (1.0 - x / 20.0 * (1.0 - x / 42.0 * (1.0 - x / 72.0)));
+    const double b =
+        0.5 * (1.0 - x / 12.0 * (1.0 - x / 30.0 * (1.0 - x / 56.0 * (1.0 - x / 90.0))));
+    return {a, b};
+  }
+  const double t = std::sqrt(x);
+  const double s = std::sin(0.5 * t);
+  const double c = std::cos(0.5 * t);
+  // 1 - cos t = 2 sin^2(t/2) has no cancellation, unlike the textbook form.
+  return {2.0 * s * c / t, 2.0 * s * s / x};
+}
+
+}  // namespace detail
+
+/// Exp: so(3) -> SO(3), Rodrigues' formula R = I + a [phi]_x + b [phi]_x^2 written without
+/// forming the matrix square ([phi]_x^2 = phi phi^T - |phi|^2 I). Exact to rounding at any angle.
+inline Eigen::Matrix3d exp(const Eigen::Vector3d& phi) {
+  const double x = phi.squaredNorm();
+  const auto [a, b] = detail::rodrigues(x);
+  const double d = 1.0 - b * x;
+  const Eigen::Vector3d as = a * phi;
+  const Eigen::Vector3d bp = b * phi;
+  Eigen::Matrix3d r;
+  r(0, 0) = d + bp.x() * phi.x();
+  r(1, 1) = d + bp.y() * phi.y();
+  r(2, 2) = d + bp.z() * phi.z();
+  r(0, 1) = bp.x() * phi.y() - as.z();
+  r(1, 0) = bp.x() * phi.y() + as.z();
+  r(0, 2) = bp.x() * phi.z() + as.y();
+  r(2, 0) = bp.x() * phi.z() - as.y();
+  r(1, 2) = bp.y() * phi.z() - as.x();
+  r(2, 1) = bp.y() * phi.z() + as.x();
+  return r;
+}
+
+/// Log: SO(3) -> so(3) as a rotation vector with angle in [0, pi]. The angle comes from
+/// atan2(sin, cos), accurate everywhere; near pi, where the skew part vanishes, the axis is taken
+/// from the symmetric part R + R^T = 2 cos(t) I + 2 (1 - cos t) n n^T instead. At exactly pi the
+/// sign of the axis is arbitrary (both are correct).
+inline Eigen::Vector3d log(const Eigen::Matrix3d& r) {
+  const Eigen::Vector3d s = vee(r);  // sin(t) n
+  const double sin_t = s.norm();
+  const double cos_t = 0.5 * (r.trace() - 1.0);
+  const double t = std::atan2(sin_t, cos_t);
+  if (cos_t > -0.7) {
+    // t / sin(t): the rounding of sin_t cancels between t = atan2(sin_t, .) and sin_t, so the
+    // quotient is accurate for any t > 0; its series only avoids 0/0 at the identity.
+    const double x = t * t;
+    const double k = x < 1e-6 ? 1.0 + x / 6.0 + x * x * (7.0 / 360.0) : t / sin_t;
+    return k * s;
+  }
+  // Near pi: n n^T = (R + R^T - 2 cos(t) I) / (2 (1 - cos t)); take the largest diagonal entry.
+  const Eigen::Matrix3d b =
+      (0.5 * (r + r.transpose()) - cos_t * Eigen::Matrix3d::Identity()) / (1.0 - cos_t);
+  Eigen::Index i = 0;
+  b.diagonal().maxCoeff(&i);
+  Eigen::Vector3d n = b.col(i) / std::sqrt(b(i, i));
+  n.normalize();
+  if (n.dot(s) < 0.0) n = -n;
+  return t * n;
+}
+
+/// Right Jacobian J_r(phi): Exp(phi + d) = Exp(phi) Exp(J_r(phi) d) + O(|d|^2).
+inline Eigen::Matrix3d right_jacobian(const Eigen::Vector3d& phi) {
+  const double x = phi.squaredNorm();
+  const auto [a, b] = detail::rodrigues(x);
+  // c = (t - sin t) / t^3 = (1 - a) / x; (1 - a) cancels for small t, so below t = 0.5 use the
+  // series sum_k (-1)^k x^k / (2k + 3)! (truncation < 2e-16 relative there).
+  const double c =
+      x < 0.25 ? 1.0 / 6.0 + x * (-1.0 / 120.0 +
+                                  x * (1.0 / 5040.0 +
+                                       x * (-1.0 / 362880.0 +
+                                            x * (1.0 / 39916800.0 +
+                                                 x * (-1.0 / 6227020800.0 + x / 1307674368000.0)))))
+               : (1.0 - a) / x;
+  const Eigen::Matrix3d w = hat(phi);
+  return Eigen::Matrix3d::Identity() - b * w + c * w * w;
+}
+
+/// Left Jacobian J_l(phi) = J_r(-phi): Exp(phi + d) = Exp(J_l(phi) d) Exp(phi) + O(|d|^2).
+inline Eigen::Matrix3d left_jacobian(const Eigen::Vector3d& phi) { return right_jacobian(-phi); }
+
+/// Inverse right Jacobian: Log(R Exp(d)) = Log(R) + J_r^{-1}(Log R) d + O(|d|^2); singular at
+/// |phi| = 2 pi only, so well defined on the Log's range [0, pi].
+inline Eigen::Matrix3d right_jacobian_inverse(const Eigen::Vector3d& phi) {
+  const double x = phi.squaredNorm();
+  // e = 1/t^2 - (1 + cos t) / (2 t sin t) = 1/t^2 - cot(t/2) / (2 t). The closed form cancels
+  // for small t, so below t = 0.2 use the series from cot's (truncation < 1e-15 relative).
+  double e;
+  if (x < 0.04) {
+    e = 1.0 / 12.0 +
+        x * (1.0 / 720.0 + x * (1.0 / 30240.0 + x * (1.0 / 1209600.0 + x / 47900160.0)));
+  } else {
+    const double t = std::sqrt(x);
+    e = 1.0 / x - std::cos(0.5 * t) / (2.0 * t * std::sin(0.5 * t));
+  }
+  const Eigen::Matrix3d w = hat(phi);
+  return Eigen::Matrix3d::Identity() + 0.5 * w + e * w * w;
+}
+
+/// Eq. (2) integrated exactly for a body rate omega held constant over dt: R(t+dt) = R Exp(omega
+/// dt).
+inline Eigen::Matrix3d step(const Eigen::Matrix3d& r, const Eigen::Vector3d& omega, double dt) {
+  return r * exp(omega * dt);
+}
+
+/// Geodesic angle between two attitudes, |Log(R_a^T R_b)| in [0, pi].
+inline double angle_between(const Eigen::Matrix3d& r_a, const Eigen::Matrix3d& r_b) {
+  const Eigen::Matrix3d d = r_a.transpose() * r_b;
+  return std::atan2(vee(d).norm(), 0.5 * (d.trace() - 1.0));
+}
+
+/// Geodesic interpolation R_a Exp(s Log(R_a^T R_b)), s in [0, 1]: the matrix form of quaternion
+/// slerp (shortest arc).
+inline Eigen::Matrix3d interpolate(const Eigen::Matrix3d& r_a, const Eigen::Matrix3d& r_b,
+                                   double s) {
+  return r_a * exp(s * log(r_a.transpose() * r_b));
+}
+
+/// The attitude error of eq. (9), theta_e = 1/2 (R_{B,r}^T R_B - R_B^T R_{B,r})^vee, in F_B.
+/// Equals sin(angle) * axis of R_{B,r}^T R_B: the geometric error of Lee et al. [24].
+inline Eigen::Vector3d attitude_error(const Eigen::Matrix3d& r_b, const Eigen::Matrix3d& r_b_ref) {
+  // (M - M^T)^vee / 2 with M = R_r^T R; vee() already takes the skew part.
+  return vee(r_b_ref.transpose() * r_b);
+}
+
+/// Unit quaternion -> rotation matrix (the quaternion is normalised first).
+inline Eigen::Matrix3d from_quaternion(const Eigen::Quaterniond& q) {
+  return q.normalized().toRotationMatrix();
+}
+
+/// Rotation matrix -> unit quaternion, with w >= 0 so the result is unique.
+inline Eigen::Quaterniond to_quaternion(const Eigen::Matrix3d& r) {
+  Eigen::Quaterniond q(r);
+  q.normalize();
+  if (q.w() < 0.0) q.coeffs() = -q.coeffs();
+  return q;
+}
+
+/// Nearest rotation matrix in the Frobenius norm (U V^T of the SVD, det fixed to +1), for
+/// re-orthonormalising an attitude that a long run of products has let drift, or a user's matrix.
+inline Eigen::Matrix3d orthonormalize(const Eigen::Matrix3d& r) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(r, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d u = svd.matrixU();
+  if ((u * svd.matrixV().transpose()).determinant() < 0.0) u.col(2) = -u.col(2);
+  return u * svd.matrixV().transpose();
+}
+
+/// Whether R is a rotation to within tol: R^T R = I and det R = 1.
+inline bool is_rotation(const Eigen::Matrix3d& r, double tol = 1e-9) {
+  return r.allFinite() &&
+         (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= tol &&
+         std::abs(r.determinant() - 1.0) <= tol;
+}
+
+}  // namespace amppi::so3
