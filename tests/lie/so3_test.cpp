@@ -1,13 +1,14 @@
 // SO(3) and the eq. (9) pose error: Exp/Log round trips (near 0 and near pi), hat/vee,
 // quaternions, and the Jacobians against finite differences.
+#include "amppi/lie/so3.hpp"
+
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "amppi/lie/se3.hpp"
-#include "amppi/lie/so3.hpp"
 
 namespace {
 
@@ -55,9 +56,9 @@ TEST(So3, ExpIsARotationAndMatchesEigenAngleAxis) {
     const Matrix3d r = amppi::so3::exp(phi);
     EXPECT_TRUE(amppi::so3::is_rotation(r, 1e-14)) << phi.transpose();
     const double angle = phi.norm();
-    const Matrix3d expected =
-        angle == 0.0 ? Matrix3d::Identity()
-                     : Eigen::AngleAxisd(angle, phi / angle).toRotationMatrix();
+    const Matrix3d expected = angle == 0.0
+                                  ? Matrix3d::Identity()
+                                  : Eigen::AngleAxisd(angle, phi / angle).toRotationMatrix();
     EXPECT_LT(max_abs(r - expected), 1e-15) << phi.transpose();
   }
 }
@@ -166,9 +167,9 @@ TEST(So3, RightJacobianInverseMatchesFiniteDifferencesOfLog) {
     Matrix3d fd;
     for (int i = 0; i < 3; ++i) {
       const Vector3d e = Vector3d::Unit(i) * h;
-      fd.col(i) = (amppi::so3::log(r * amppi::so3::exp(e)) -
-                   amppi::so3::log(r * amppi::so3::exp(-e))) /
-                  (2.0 * h);
+      fd.col(i) =
+          (amppi::so3::log(r * amppi::so3::exp(e)) - amppi::so3::log(r * amppi::so3::exp(-e))) /
+          (2.0 * h);
     }
     EXPECT_LT(max_abs(amppi::so3::right_jacobian_inverse(phi) - fd), 1e-7) << phi.transpose();
     EXPECT_LT(max_abs(amppi::so3::right_jacobian_inverse(phi) * amppi::so3::right_jacobian(phi) -
@@ -185,8 +186,7 @@ TEST(So3, SeriesBranchesJoinTheClosedFormsContinuously) {
     const Vector3d below = std::nextafter(t, 0.0) * axis;
     const Vector3d above = std::nextafter(t, 1.0) * axis;
     EXPECT_LT(max_abs(amppi::so3::exp(below) - amppi::so3::exp(above)), 1e-15) << t;
-    EXPECT_LT(max_abs(amppi::so3::right_jacobian(below) - amppi::so3::right_jacobian(above)),
-              1e-15)
+    EXPECT_LT(max_abs(amppi::so3::right_jacobian(below) - amppi::so3::right_jacobian(above)), 1e-15)
         << t;
     EXPECT_LT(max_abs(amppi::so3::right_jacobian_inverse(below) -
                       amppi::so3::right_jacobian_inverse(above)),
