@@ -10,8 +10,8 @@ namespace amppi {
 namespace {
 
 std::vector<float> draw(const StreamKey& key, std::size_t n) {
-  std::vector<float> out(n), scratch(n + 2);
-  NormalStream(key).fill(out.data(), n, scratch.data());
+  std::vector<float> out(n);
+  NormalStream(key).fill(out.data(), n);
   return out;
 }
 
@@ -54,6 +54,12 @@ TEST(NormalStream, DifferentKeysAreUncorrelated) {
     EXPECT_NEAR(dot / n, 0.0, 0.03);  // ~4 standard errors
     EXPECT_LT(equal, 3);
   }
+}
+
+TEST(NormalStream, ElementsDoNotDependOnHowManyAreDrawn) {
+  const auto long_draw = draw({3, 1, 4, 1}, 1000);
+  const auto short_draw = draw({3, 1, 4, 1}, 37);
+  for (std::size_t i = 0; i < short_draw.size(); ++i) EXPECT_EQ(long_draw[i], short_draw[i]);
 }
 
 TEST(NormalStream, AllValuesFinite) {

@@ -42,25 +42,29 @@ bool bitwise_equal(const std::vector<S>& a, const std::vector<S>& b) {
 }
 
 TEST(Solver, DrivesDoubleIntegratorToGoal) {
-  SolverConfig cfg;
-  cfg.rollouts = 256;
-  cfg.steps = 30;
-  cfg.dt = 0.05;
-  cfg.iterations = 2;
-  cfg.noise_std = Eigen::VectorXd::Constant(1, 2.0);
-  cfg.input_min = Eigen::VectorXd::Constant(1, -4.0);
-  cfg.input_max = Eigen::VectorXd::Constant(1, 4.0);
-  cfg.weighting = Weighting::adaptive;
-  Solver<DoubleIntegrator, GoalCost> solver(DoubleIntegrator{}, GoalCost{1.0}, cfg);
-  DoubleIntegrator plant;
-  double t = 0.0;
-  for (int i = 0; i < 100; ++i) {  // 5 s
-    solver.update(plant.state(), t);
-    plant.step(solver.inputs().front(), cfg.dt);
-    t += cfg.dt;
+  // Closed loop from rest at 0 to rest at 1 in 5 s; three seeds, so a lucky one cannot pass it.
+  for (std::uint64_t seed : {0u, 1u, 2u}) {
+    SolverConfig cfg;
+    cfg.rollouts = 256;
+    cfg.steps = 30;
+    cfg.dt = 0.05;
+    cfg.iterations = 3;
+    cfg.seed = seed;
+    cfg.noise_std = Eigen::VectorXd::Constant(1, 1.0);
+    cfg.input_min = Eigen::VectorXd::Constant(1, -4.0);
+    cfg.input_max = Eigen::VectorXd::Constant(1, 4.0);
+    cfg.weighting = Weighting::adaptive;
+    Solver<DoubleIntegrator, GoalCost> solver(DoubleIntegrator{}, GoalCost{1.0}, cfg);
+    DoubleIntegrator plant;
+    double t = 0.0;
+    for (int i = 0; i < 100; ++i) {
+      solver.update(plant.state(), t);
+      plant.step(solver.inputs().front(), cfg.dt);
+      t += cfg.dt;
+    }
+    EXPECT_NEAR(plant.state()[0], 1.0, 0.02) << "seed " << seed;
+    EXPECT_NEAR(plant.state()[1], 0.0, 0.05) << "seed " << seed;
   }
-  EXPECT_NEAR(plant.state()[0], 1.0, 0.03);
-  EXPECT_NEAR(plant.state()[1], 0.0, 0.05);
 }
 
 TEST(Solver, SwingsUpAndHoldsPendulum) {

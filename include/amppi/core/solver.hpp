@@ -141,8 +141,7 @@ class Solver {
     const std::size_t noise_count = steps_ * static_cast<std::size_t>(input_size);
     workers_.reserve(static_cast<std::size_t>(config_.threads));
     for (int w = 0; w < config_.threads; ++w) {
-      workers_.push_back(Worker{model, cost, std::vector<float>(noise_count),
-                                std::vector<float>(noise_count + 2)});
+      workers_.push_back(Worker{model, cost, std::vector<float>(noise_count)});
     }
     if (config_.record_rollouts) {
       // States are copied in; reserve the storage now so the rollout loop does not grow it.
@@ -260,11 +259,12 @@ class Solver {
  private:
   using Clock = std::chrono::steady_clock;
 
-  struct Worker {
+  // Cache-line aligned: a model's state is written at every step, and two workers' models
+  // sharing a line would make the threads fight over it (false sharing).
+  struct alignas(64) Worker {
     M model;
     C cost;
     std::vector<float> noise;
-    std::vector<float> scratch;
   };
 
   static const SolverConfig& checked(const SolverConfig& config) {
@@ -354,7 +354,7 @@ class Solver {
   }
 
   void sample(Worker& worker, const StreamKey& key, Input* u) const {
-    NormalStream(key).fill(worker.noise.data(), worker.noise.size(), worker.scratch.data());
+    NormalStream(key).fill(worker.noise.data(), worker.noise.size());
     for (std::size_t i = 0; i < hold_steps_; ++i) u[i] = mean_[i];
     const float* eps = worker.noise.data();
     for (std::size_t i = hold_steps_; i < steps_; ++i) {
@@ -468,13 +468,19 @@ class Solver {
     const std::size_t free_steps = steps_ - hold_steps_;
     const std::size_t chunk =
         std::max<std::size_t>(1, free_steps / static_cast<std::size_t>(pool_.size()));
+    // Rollout-major, so every sequence is read front to back; each worker sums a range of
+    // steps over all rollouts in the same order, so the result is the same for any split.
     pool_.parallel_for(free_steps, chunk, [&](int, std::size_t begin, std::size_t end) {
-      for (std::size_t i = hold_steps_ + begin; i < hold_steps_ + end; ++i) {
-        Input weighted = Input::Zero();
-        for (std::size_t k = 0; k < rollouts_; ++k) {
-          if (weights_[k] != 0.0) weighted += weights_[k] * samples_[k * steps_ + i];
-        }
-        mean_[i] = clamp(mean_[i] + rho * (weighted - mean_[i]));
+      const std::size_t first = hold_steps_ + begin, last = hold_steps_ + end;
+      for (std::size_t i = first; i < last; ++i) smoothed_[i] = Input::Zero();
+      for (std::size_t k = 0; k < rollouts_; ++k) {
+        const double w = weights_[k];
+        if (w == 0.0) continue;
+        const Input* u = samples_.data() + k * steps_;
+        for (std::size_t i = first; i < last; ++i) smoothed_[i] += w * u[i];
+      }
+      for (std::size_t i = first; i < last; ++i) {
+        mean_[i] = clamp(mean_[i] + rho * (smoothed_[i] - mean_[i]));
       }
     });
     if (smoother_.enabled()) {
@@ -534,7 +540,7 @@ class Solver {
   std::uint64_t updates_ = 0;
 
   std::vector<Input> mean_;
-  std::vector<Input> smoothed_;  // scratch: output of the smoother
+  std::vector<Input> smoothed_;  // scratch: weighted sums, then the smoother's output
   std::vector<Input> samples_;   // K x N, rollout-major
   std::vector<double> costs_;
   std::vector<double> weights_;

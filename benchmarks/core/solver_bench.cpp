@@ -1,0 +1,83 @@
+// Rollouts and sample-steps per second of amppi::Solver against K and threads, and the
+// solver's own overhead per sample-step (a model whose step does nothing, 6-D input).
+#include <benchmark/benchmark.h>
+
+#include "amppi/core/solver.hpp"
+#include "toy_models.hpp"
+
+namespace {
+
+using namespace amppi;
+using namespace amppi::testing;
+
+template <class M, class C>
+void run_updates(benchmark::State& state, SolverConfig cfg, const typename M::State& x0) {
+  cfg.rollouts = static_cast<int>(state.range(0));
+  cfg.threads = static_cast<int>(state.range(1));
+  Solver<M, C> solver(M{}, C{}, cfg);
+  double t = 0.0;
+  for (auto _ : state) {
+    solver.update(x0, t);
+    benchmark::DoNotOptimize(solver.inputs().data());
+    t += cfg.dt;
+  }
+  const double updates = static_cast<double>(state.iterations());
+  const double rollouts = updates * cfg.rollouts * cfg.iterations;
+  state.counters["rollouts/s"] = benchmark::Counter(rollouts, benchmark::Counter::kIsRate);
+  state.counters["sample-steps/s"] =
+      benchmark::Counter(rollouts * cfg.steps, benchmark::Counter::kIsRate);
+  state.counters["time/sample-step"] = benchmark::Counter(
+      rollouts * cfg.steps, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+SolverConfig base_config(int inputs, double dt, int steps) {
+  SolverConfig cfg;
+  cfg.steps = steps;
+  cfg.dt = dt;
+  cfg.noise_std = Eigen::VectorXd::Constant(inputs, 1.0);
+  cfg.input_min = Eigen::VectorXd::Constant(inputs, -2.0);
+  cfg.input_max = Eigen::VectorXd::Constant(inputs, 2.0);
+  return cfg;
+}
+
+void BM_DoubleIntegrator(benchmark::State& state) {
+  run_updates<DoubleIntegrator, GoalCost>(state, base_config(1, 0.05, 30), Eigen::Vector2d::Zero());
+}
+void BM_Pendulum(benchmark::State& state) {
+  run_updates<Pendulum, SwingUpCost>(state, base_config(1, 0.05, 15),
+                                     Eigen::Vector2d(3.14, 0.0));
+}
+/// The solver's own cost: sampling, clamping, bookkeeping, weighting and the update.
+void BM_Overhead6D(benchmark::State& state) {
+  run_updates<NullModel6, InputCost6>(state, base_config(6, 0.015, 66), 0.0);
+}
+
+/// Cost of one normal draw, in streams as long as one rollout's noise (N = 66 steps x 6 inputs).
+void BM_NormalStream(benchmark::State& state) {
+  std::vector<float> out(66 * 6);
+  std::uint64_t rollout = 0;
+  for (auto _ : state) {
+    NormalStream(StreamKey{0, 0, 0, rollout++}).fill(out.data(), out.size());
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["time/draw"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * out.size()),
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_NormalStream);
+
+void grid(benchmark::internal::Benchmark* b) {
+  for (int threads : {1, 2}) {
+    for (int k : {100, 1000, 10000}) b->Args({k, threads});
+  }
+  b->ArgNames({"K", "threads"})->UseRealTime()->Unit(benchmark::kMicrosecond);
+}
+
+BENCHMARK(BM_DoubleIntegrator)->Apply(grid);
+BENCHMARK(BM_Pendulum)->Apply(grid);
+BENCHMARK(BM_Overhead6D)->Args({1000, 1})->Args({10000, 1})->ArgNames({"K", "threads"})
+    ->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
