@@ -289,6 +289,24 @@ TEST(Solver, WarmStartHoldsInputsForFractionalShifts) {
   for (std::size_t i = 0; i + 1 < 15; ++i) EXPECT_EQ(solver.inputs()[i][0], before[i + 1][0]);
 }
 
+TEST(Solver, WarmStartReplacesTheMean) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 50;
+  cfg.caching_fraction = 0.2;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  std::vector<Input1> given(10, Input1(1.5));
+  given[0] = Input1(7.0);  // clamped to the bound 2
+  solver.warm_start(0.5, given);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.55, 10.0);  // one step on, everything held
+  for (std::size_t i = 0; i < 9; ++i) EXPECT_EQ(solver.inputs()[i][0], 1.5);
+  for (std::size_t i = 9; i < 15; ++i) EXPECT_EQ(solver.inputs()[i][0], 0.0);  // default
+  solver.warm_start(0.6, given);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.6, 10.0);
+  EXPECT_EQ(solver.inputs()[0][0], 2.0);
+  EXPECT_THROW(solver.warm_start(std::nan(""), given), std::invalid_argument);
+}
+
 TEST(Solver, RejectsTimeGoingBackwards) {
   SolverConfig cfg = pendulum_config();
   cfg.rollouts = 10;

@@ -249,6 +249,28 @@ class Solver {
     return {sample_states_.data() + k * (steps_ + 1), steps_ + 1};
   }
 
+  /// Replaces the warm start: the mean becomes `inputs` (clamped; padded with default_input
+  /// or cut to steps()), its first step applying at `time`, and the cache is dropped. A runtime
+  /// uses it to rewind the planner to the trajectory the controller really executes, after a
+  /// plan that came too late was discarded.
+  void warm_start(double time, std::span<const Input> inputs) {
+    if (!std::isfinite(time)) {
+      throw std::invalid_argument("amppi::Solver::warm_start: time = " + to_string(time) +
+                                  " (it should be finite)");
+    }
+    for (std::size_t i = 0; i < steps_; ++i) {
+      mean_[i] = i < inputs.size() ? clamp(inputs[i]) : default_input_;
+      if (!mean_[i].allFinite()) {
+        throw std::invalid_argument("amppi::Solver::warm_start: inputs[" + std::to_string(i) +
+                                    "] is not finite");
+      }
+    }
+    time_ = time;
+    has_mean_ = true;
+    cache_valid_ = false;
+    cache_costs_known_ = false;
+  }
+
   /// Forgets the warm start: the next update starts from default_input everywhere.
   void reset() {
     has_mean_ = false;

@@ -1,0 +1,101 @@
+// The planner of Fig. 2: MPPI over the closed-loop model, turning each solver update into a
+// reference trajectory (pose, twist, acceleration, integrated from a_r) meant for one release.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "amppi/control/reference.hpp"
+#include "amppi/control/trajectory.hpp"
+#include "amppi/core/solver.hpp"
+
+namespace amppi::runtime {
+
+/// A model whose state carries the impedance controller's reference x_r (eq. 14): what the
+/// planner releases is the reference part of its optimal rollout.
+template <class M>
+concept ReferenceModel = Model<M> && requires(typename M::State x) {
+  { x.reference } -> std::convertible_to<ReferenceState>;
+};
+
+/// One solver update, ready for release.
+template <class M>
+struct Plan {
+  std::uint64_t sequence = 0;         ///< 1 for the first update
+  double start_time = 0.0;            ///< t0: state estimate time, first step of the inputs
+  double release_time = 0.0;          ///< the release it was held for (hold_until)
+  double optimization_seconds = 0.0;  ///< measured wall-clock time of the update
+  double ready_time = 0.0;            ///< when the runtime had it (set by the runtime)
+  double cost = 0.0;                  ///< cost of the optimal rollout
+  ReferenceTrajectory trajectory;     ///< x_r at t0 + i dt, i = 0..N
+  std::vector<typename M::Input> inputs;  ///< a_r of the N steps
+  std::vector<typename M::State> states;  ///< the predicted closed loop, x0 first
+};
+
+/// MPPI as a control-aware trajectory planner (section IV-D). plan() runs one update from the
+/// state estimate x0 at t0, with the hold window up to the release the plan is meant for.
+/// set_cost() may be called from another thread; the cost is taken at the next plan().
+template <ReferenceModel M, class C>
+class Planner {
+ public:
+  using State = typename M::State;
+  using Input = typename M::Input;
+
+  Planner(const M& model, const C& cost, const SolverConfig& config)
+      : solver_(model, cost, config) {}
+
+  /// The cost the next plan() uses (mode switches, references, weights). Thread-safe.
+  void set_cost(const C& cost) {
+    std::lock_guard lock(cost_mutex_);
+    pending_cost_ = cost;
+  }
+
+  /// One update from x0 at t0, holding the inputs before `release_time` (see Solver::update).
+  Plan<M> plan(const State& x0, double t0, double release_time) {
+    {
+      std::lock_guard lock(cost_mutex_);
+      if (pending_cost_) {
+        solver_.set_cost(*pending_cost_);
+        pending_cost_.reset();
+      }
+    }
+    const auto start = std::chrono::steady_clock::now();
+    solver_.update(x0, t0, release_time);
+    Plan<M> p;
+    p.optimization_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    p.sequence = solver_.updates();
+    p.start_time = t0;
+    p.release_time = release_time;
+    p.cost = solver_.rollout_cost();
+    p.inputs = solver_.inputs();
+    p.states = solver_.rollout();
+    const double dt = solver_.config().dt;
+    p.trajectory.reserve(p.states.size());
+    for (std::size_t i = 0; i < p.states.size(); ++i) {
+      p.trajectory.push_back(t0 + static_cast<double>(i) * dt, p.states[i].reference);
+    }
+    return p;
+  }
+
+  /// Makes the plan the controller really executes the planner's warm start again, after a
+  /// newer plan was discarded as late: the next hold window then matches what runs.
+  void rewind(const Plan<M>& executing) {
+    solver_.warm_start(executing.start_time, executing.inputs);
+  }
+
+  [[nodiscard]] Solver<M, C>& solver() noexcept { return solver_; }
+  [[nodiscard]] const Solver<M, C>& solver() const noexcept { return solver_; }
+  [[nodiscard]] double dt() const noexcept { return solver_.config().dt; }
+
+ private:
+  Solver<M, C> solver_;
+  std::mutex cost_mutex_;
+  std::optional<C> pending_cost_;
+};
+
+}  // namespace amppi::runtime

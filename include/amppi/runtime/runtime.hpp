@@ -1,0 +1,457 @@
+// The planning-and-control runtime of section IV (Fig. 2, Fig. 3): a planner that optimizes
+// continuously, releases at r_r with the hold window, an impedance controller at r_c, the mode
+// machine, and a plant; on a simulated clock (deterministic) or in real time (threads).
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "amppi/control/impedance.hpp"
+#include "amppi/lie/so3.hpp"
+#include "amppi/runtime/mode_machine.hpp"
+#include "amppi/runtime/planner.hpp"
+#include "amppi/runtime/plant.hpp"
+#include "amppi/runtime/timing.hpp"
+
+namespace amppi::runtime {
+
+/// A force on the end-effector over [start, end), in F_W (the paper's stick, Fig. 8).
+struct Disturbance {
+  double start = 0.0;
+  double end = 0.0;
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+};
+
+/// How long an optimization takes on the simulated clock.
+enum class Latency {
+  fixed,     ///< always RuntimeConfig::fixed_latency (reproducible to the bit)
+  measured,  ///< the update's measured wall-clock time times latency_scale
+};
+
+struct RuntimeConfig {
+  Rates rates;
+  double duration = 10.0;  ///< [s] of simulated or real time
+  Latency latency = Latency::fixed;
+  double fixed_latency = 0.05;  ///< [s], for Latency::fixed
+  double latency_scale = 1.0;   ///< for Latency::measured (e.g. 2: a computer half as fast)
+  /// The release a plan is held for is the first one at least this factor times the largest of
+  /// the last few latencies ahead (the fixed latency itself with Latency::fixed).
+  double latency_margin = 1.25;
+  /// Standard deviations of the state-estimate noise: position [m], attitude [rad], linear
+  /// and angular velocity [m/s, rad/s]. The planner and controller see the noisy estimate.
+  double position_noise = 0.0;
+  double attitude_noise = 0.0;
+  double velocity_noise = 0.0;
+  std::uint64_t noise_seed = 1;
+  std::vector<Disturbance> disturbances;
+  bool stop_when_done = true;  ///< end the run when the mode machine reaches Mode::done
+  /// Simulated clock: if set, the latency of plan `sequence` is latency_function(sequence,
+  /// measured seconds), whatever `latency` says (to stage a late optimization, say).
+  std::function<double(std::uint64_t sequence, double measured_seconds)> latency_function;
+
+  /// Throws std::invalid_argument naming the first bad field.
+  void validate() const {
+    rates.validate();
+    check(std::isfinite(duration) && duration > 0.0, "duration", duration, "finite and > 0");
+    check(std::isfinite(fixed_latency) && fixed_latency > 0.0, "fixed_latency", fixed_latency,
+          "finite and > 0");
+    check(std::isfinite(latency_scale) && latency_scale > 0.0, "latency_scale", latency_scale,
+          "finite and > 0");
+    check(std::isfinite(latency_margin) && latency_margin >= 1.0, "latency_margin",
+          latency_margin, "finite and >= 1");
+    for (double v : {position_noise, attitude_noise, velocity_noise}) {
+      check(std::isfinite(v) && v >= 0.0, "estimate noise", v, "finite and >= 0");
+    }
+    for (const auto& d : disturbances) {
+      check(std::isfinite(d.start) && std::isfinite(d.end) && d.end > d.start,
+            "disturbances.end", d.end, "finite and after its start");
+      if (!d.force.allFinite()) {
+        throw std::invalid_argument("amppi::runtime::RuntimeConfig: disturbances.force is not finite");
+      }
+    }
+  }
+
+ private:
+  static void check(bool ok, const std::string& field, double v, const std::string& expected) {
+    if (ok) return;
+    std::ostringstream s;
+    s << "amppi::runtime::RuntimeConfig: " << field << " = " << v << " (it should be "
+      << expected << ")";
+    throw std::invalid_argument(s.str());
+  }
+};
+
+/// What became of a plan.
+enum class PlanOutcome {
+  released,    ///< handed to the controller at its release time
+  superseded,  ///< a newer plan for the same release was ready in time
+  late,        ///< ready after its release time: discarded, the controller kept the last one
+};
+
+struct PlanRecord {
+  std::uint64_t sequence = 0;
+  double start_time = 0.0;            ///< t0 of the update
+  double ready_time = 0.0;            ///< when it was available (start + latency)
+  double release_time = 0.0;          ///< the release it was held for
+  double optimization_seconds = 0.0;  ///< measured wall-clock time of the update
+  double cost = 0.0;
+  PlanOutcome outcome = PlanOutcome::released;
+};
+
+struct ReleaseRecord {
+  double time = 0.0;
+  std::uint64_t sequence = 0;  ///< the plan released
+  /// Jump of the reference at the release: |r_r,new - r_r,old| [m] and the angle between the
+  /// attitudes [rad]. Zero up to rounding when the hold window did its job.
+  double position_jump = 0.0;
+  double attitude_jump = 0.0;
+};
+
+/// One controller period.
+template <class State>
+struct TickRecord {
+  double time = 0.0;
+  Mode mode = Mode::approach;
+  const State& estimate;             ///< what the controller and planner see (noisy)
+  const ReferenceState& reference;   ///< x_r the controller tracks now
+  const Vector6d& wrench;            ///< w_c, F_B
+  bool disturbed = false;
+};
+
+struct RunSummary {
+  double end_time = 0.0;
+  int plans = 0;
+  int released = 0;
+  int superseded = 0;
+  int late = 0;
+  std::vector<double> release_times;        ///< times trajectories were released
+  std::vector<double> optimization_seconds; ///< per plan, measured
+  double max_position_jump = 0.0;           ///< largest reference jump at a release [m]
+  double max_attitude_jump = 0.0;           ///< [rad]
+  int control_overruns = 0;                 ///< real time: controller periods started late
+};
+
+/// The cascade of Fig. 2 over a planner model M (whose state holds x_r), a cost C, and a plant
+/// P. Per controller period: the state estimate (the plant's, with optional noise) gets the
+/// current reference x_r(t) sampled from the released trajectory; the mode machine may switch
+/// the cost; eq. (10) gives w_c, held over the period. The planner starts an update whenever it
+/// is free, on its dt grid, from the newest estimate, holding the inputs until the release its
+/// result is meant for (the first release at least latency_margin times the expected latency
+/// ahead). A plan ready by its release is handed to the controller then; a plan ready too late
+/// is dropped, the controller keeps the last trajectory, and the planner's warm start is rewound
+/// to what the controller executes, so that the next hold window is right again.
+template <ReferenceModel M, class C, Plant<typename M::State> P>
+class Runtime {
+ public:
+  using State = typename M::State;
+  using CostForMode = std::function<C(Mode mode, double t)>;
+
+  std::function<void(const TickRecord<State>&)> on_tick;
+  std::function<void(const PlanRecord&)> on_plan;
+  std::function<void(const ReleaseRecord&)> on_release;
+
+  /// Throws std::invalid_argument for a bad configuration, or a planner dt that is not a whole
+  /// number of plant ticks.
+  Runtime(Planner<M, C>& planner, P& plant, const ImpedanceController& controller,
+          ModeMachine<State>& modes, CostForMode cost_for_mode, RuntimeConfig config)
+      : planner_(planner),
+        plant_(plant),
+        controller_(controller),
+        modes_(modes),
+        cost_for_mode_(std::move(cost_for_mode)),
+        config_((config.validate(), std::move(config))),
+        grid_ticks_(config_.rates.ticks_in(planner.dt(), "planner dt")),
+        noise_(config_.noise_seed) {
+    if (!cost_for_mode_) {
+      throw std::invalid_argument("amppi::runtime::Runtime: cost_for_mode is empty");
+    }
+  }
+
+  /// The whole run on the simulated clock: deterministic for Latency::fixed.
+  RunSummary simulate() {
+    start_run();
+    const Rates& rates = config_.rates;
+    const double h = rates.tick();
+    const std::int64_t control = rates.controller_ticks();
+    const std::int64_t release = rates.release_ticks();
+    const auto end = static_cast<std::int64_t>(std::llround(config_.duration * rates.plant));
+    std::int64_t planner_free = 0;
+    std::optional<Plan<M>> in_flight;
+    std::int64_t in_flight_ready = 0;
+    for (std::int64_t tick = 0; tick <= end; ++tick) {
+      const double t = static_cast<double>(tick) * h;
+      if (in_flight && in_flight_ready <= tick) {
+        finish(std::move(*in_flight), t);
+        in_flight.reset();
+      }
+      if (tick % release == 0) release_at(t);
+      if (tick % control == 0) {
+        if (!control_period(t)) break;
+      }
+      if (!in_flight && tick >= planner_free && tick % grid_ticks_ == 0) {
+        const double predicted = predicted_latency();
+        const double target = next_release_at_or_after(t + predicted, t);
+        Plan<M> plan = planner_.plan(measured_state(t), t, target);
+        const double latency =
+            config_.latency_function
+                ? config_.latency_function(plan.sequence, plan.optimization_seconds)
+            : config_.latency == Latency::fixed
+                ? config_.fixed_latency
+                : config_.latency_scale * plan.optimization_seconds;
+        if (!(std::isfinite(latency) && latency > 0.0)) {
+          throw std::invalid_argument("amppi::runtime: the latency of plan " +
+                                      std::to_string(plan.sequence) + " is not positive");
+        }
+        remember_latency(latency);
+        in_flight_ready =
+            tick + std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(latency / h - 1e-9)));
+        planner_free = in_flight_ready;
+        in_flight = std::move(plan);
+      }
+      apply_disturbance(t);
+      plant_.step(wrench_, h);
+    }
+    summary_.end_time = last_time_;
+    return summary_;
+  }
+
+  /// The whole run in real time: the planner on its own thread, the controller and the plant
+  /// paced by the wall clock in the calling thread.
+  RunSummary run_realtime() {
+    start_run();
+    using Clock = std::chrono::steady_clock;
+    const Rates& rates = config_.rates;
+    const double h = rates.tick();
+    const std::int64_t control = rates.controller_ticks();
+    const std::int64_t release = rates.release_ticks();
+    const auto end = static_cast<std::int64_t>(std::llround(config_.duration * rates.plant));
+    const auto start = Clock::now();
+    const auto now = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+    std::atomic<bool> running{true};
+    std::thread planner_thread([&] {
+      const double dt = planner_.dt();
+      while (running.load()) {
+        State x0 = [&] {
+          std::lock_guard lock(mutex_);
+          return latest_estimate_;
+        }();
+        const double wall = now();
+        const double t0 = std::floor(wall / dt) * dt;
+        {
+          // The reference at the grid time t0, from what the controller executes there.
+          std::lock_guard lock(mutex_);
+          x0.reference = reference_at(t0);
+        }
+        const double target = next_release_at_or_after(wall + predicted_latency(), wall);
+        Plan<M> plan = planner_.plan(x0, t0, target);
+        remember_latency(plan.optimization_seconds);
+        std::lock_guard lock(mutex_);
+        finish(std::move(plan), now());
+      }
+    });
+    for (std::int64_t tick = 0; tick <= end; ++tick) {
+      std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
+                                                std::chrono::duration<double>(tick * h)));
+      const double t = static_cast<double>(tick) * h;
+      bool keep_going = true;
+      {
+        std::lock_guard lock(mutex_);
+        if (tick % release == 0) release_at(t);
+        if (tick % control == 0) {
+          if (now() - t > 0.5 / rates.controller) ++summary_.control_overruns;
+          keep_going = control_period(t);
+          latest_estimate_ = estimate_;
+        }
+      }
+      if (!keep_going) break;
+      apply_disturbance(t);
+      plant_.step(wrench_, h);
+    }
+    running = false;
+    planner_thread.join();
+    summary_.end_time = last_time_;
+    return summary_;
+  }
+
+  [[nodiscard]] const RuntimeConfig& config() const noexcept { return config_; }
+  /// The trajectory the controller executes now.
+  [[nodiscard]] const Plan<M>& executing() const noexcept { return executing_; }
+
+ private:
+  void start_run() {
+    summary_ = {};
+    waiting_.clear();
+    recent_latencies_.clear();
+    executing_ = Plan<M>{};
+    // Before the first release the controller holds the pose the AM starts in.
+    ReferenceState hold;
+    hold.position = plant_.body().position;
+    hold.attitude = plant_.body().attitude;
+    executing_.trajectory.push_back(0.0, hold);
+    wrench_.setZero();
+    estimate_ = plant_.estimate();
+    estimate_.reference = hold;
+    latest_estimate_ = estimate_;
+    planner_.set_cost(cost_for_mode_(modes_.mode(), 0.0));
+  }
+
+  /// The reference x_r(t): the waiting plans are not released yet, so the executing one.
+  [[nodiscard]] ReferenceState reference_at(double t) const { return executing_.trajectory.sample(t); }
+
+  /// The state estimate at t with its reference, noise added (once per controller period).
+  State measured_state(double t) {
+    State x = plant_.estimate();
+    add_noise(x.body);
+    x.reference = reference_at(t);
+    return x;
+  }
+
+  void add_noise(RigidBodyState& body) {
+    if (config_.position_noise > 0.0 || config_.attitude_noise > 0.0 ||
+        config_.velocity_noise > 0.0) {
+      std::normal_distribution<double> n(0.0, 1.0);
+      const auto draw = [&] { return Eigen::Vector3d(n(noise_), n(noise_), n(noise_)); };
+      body.position += config_.position_noise * draw();
+      body.attitude = body.attitude * so3::exp(config_.attitude_noise * draw());
+      body.linear_velocity += config_.velocity_noise * draw();
+      body.angular_velocity += config_.velocity_noise * draw();
+    }
+  }
+
+  /// One controller period at t; false when the run should stop.
+  bool control_period(double t) {
+    last_time_ = t;
+    estimate_ = measured_state(t);
+    if (modes_.update(estimate_, t)) {
+      planner_.set_cost(cost_for_mode_(modes_.mode(), t));
+    }
+    wrench_ = controller_.wrench(estimate_.body, estimate_.reference);
+    if (on_tick) {
+      on_tick(TickRecord<State>{t, modes_.mode(), estimate_, estimate_.reference, wrench_,
+                                disturbed_});
+    }
+    return !(config_.stop_when_done && modes_.mode() == Mode::done);
+  }
+
+  /// A plan became available at `ready`: it waits for its release, or is late.
+  void finish(Plan<M>&& plan, double ready) {
+    plan.ready_time = ready;
+    ++summary_.plans;
+    summary_.optimization_seconds.push_back(plan.optimization_seconds);
+    PlanRecord record{plan.sequence, plan.start_time, ready, plan.release_time,
+                      plan.optimization_seconds, plan.cost, PlanOutcome::released};
+    if (plan.release_time + 1e-9 < ready) {
+      record.outcome = PlanOutcome::late;
+      ++summary_.late;
+      // The controller goes on with the last trajectory; so must the planner's warm start.
+      planner_.rewind(waiting_.empty() ? executing_ : waiting_.back());
+      if (on_plan) on_plan(record);
+      return;
+    }
+    if (!waiting_.empty() && std::abs(waiting_.back().release_time - plan.release_time) < 1e-9) {
+      superseded(waiting_.back());
+      waiting_.pop_back();
+    }
+    waiting_.push_back(std::move(plan));
+  }
+
+  void superseded(const Plan<M>& old) {
+    ++summary_.superseded;
+    if (on_plan) {
+      on_plan(PlanRecord{old.sequence, old.start_time, old.ready_time, old.release_time,
+                         old.optimization_seconds, old.cost, PlanOutcome::superseded});
+    }
+  }
+
+  /// Release time t: the plan waiting for t (if any) replaces the executing one.
+  void release_at(double t) {
+    while (!waiting_.empty() && waiting_.front().release_time < t - 1e-9) {
+      waiting_.pop_front();  // cannot happen with sequential plans; kept for safety
+    }
+    if (waiting_.empty() || std::abs(waiting_.front().release_time - t) > 1e-9) return;
+    Plan<M> next = std::move(waiting_.front());
+    waiting_.pop_front();
+    const ReferenceState before = executing_.trajectory.sample(t);
+    const ReferenceState after = next.trajectory.sample(t);
+    ReleaseRecord r{t, next.sequence, (after.position - before.position).norm(),
+                    so3::log(before.attitude.transpose() * after.attitude).norm()};
+    summary_.max_position_jump = std::max(summary_.max_position_jump, r.position_jump);
+    summary_.max_attitude_jump = std::max(summary_.max_attitude_jump, r.attitude_jump);
+    summary_.release_times.push_back(t);
+    ++summary_.released;
+    if (on_plan) {
+      on_plan(PlanRecord{next.sequence, next.start_time, next.ready_time, next.release_time,
+                         next.optimization_seconds, next.cost, PlanOutcome::released});
+    }
+    executing_ = std::move(next);
+    if (on_release) on_release(r);
+  }
+
+  void apply_disturbance(double t) {
+    Eigen::Vector3d f = Eigen::Vector3d::Zero();
+    for (const auto& d : config_.disturbances) {
+      if (t >= d.start && t < d.end) f += d.force;
+    }
+    disturbed_ = !f.isZero();
+    plant_.set_disturbance(f);
+  }
+
+  [[nodiscard]] double predicted_latency() {
+    std::lock_guard lock(latency_mutex_);
+    if (config_.latency == Latency::fixed || recent_latencies_.empty()) {
+      return config_.latency_margin * config_.fixed_latency;
+    }
+    return config_.latency_margin *
+           *std::max_element(recent_latencies_.begin(), recent_latencies_.end());
+  }
+  void remember_latency(double seconds) {
+    std::lock_guard lock(latency_mutex_);
+    recent_latencies_.push_back(seconds);
+    if (recent_latencies_.size() > 5) recent_latencies_.pop_front();
+  }
+
+  /// The first release time >= at that is also > now.
+  [[nodiscard]] double next_release_at_or_after(double at, double now) const {
+    const double period = 1.0 / config_.rates.release;
+    double k = std::ceil(at / period - 1e-9);
+    if (k * period <= now + 1e-9) k = std::floor(now / period + 1e-9) + 1.0;
+    return k * period;
+  }
+
+  Planner<M, C>& planner_;
+  P& plant_;
+  ImpedanceController controller_;
+  ModeMachine<State>& modes_;
+  CostForMode cost_for_mode_;
+  RuntimeConfig config_;
+  std::int64_t grid_ticks_;
+  std::mt19937_64 noise_;
+
+  Plan<M> executing_;
+  std::deque<Plan<M>> waiting_;
+  State estimate_ = plant_.estimate();
+  State latest_estimate_ = plant_.estimate();
+  Vector6d wrench_ = Vector6d::Zero();
+  bool disturbed_ = false;
+  double last_time_ = 0.0;
+  RunSummary summary_;
+  std::mutex mutex_;  // real time: executing_, waiting_, estimates, summary_ between threads
+  std::mutex latency_mutex_;
+  std::deque<double> recent_latencies_;
+};
+
+}  // namespace amppi::runtime
