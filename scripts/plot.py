@@ -1,0 +1,203 @@
+#!/usr/bin/python3
+"""Renders the paper's figures from the examples' logs (Debian's python3-matplotlib).
+
+usage: plot.py RESULTS_DIR
+
+For each run found in RESULTS_DIR (door, valve, valve_disturbance) it reads NAME.csv (one row
+per logged controller period), NAME_plans.csv (one row per plan) and NAME_meta.json (geometry)
+and writes:
+  door_path.png          top-down path of the AM and the door (Fig. 5)
+  door_costs.png         cost terms and door angle tracking (Fig. 6)
+  valve_angle.png        valve angle tracking with alternating references (Fig. 7)
+  valve_disturbance.png  continuous rotation with disturbances (Fig. 8)
+  NAME_timing.png        optimization times and times between releases (Fig. 9)
+"""
+import csv
+import json
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return {}
+    columns = {k: [] for k in rows[0]}
+    for r in rows:
+        for k, v in r.items():
+            try:
+                columns[k].append(float(v))
+            except ValueError:
+                columns[k].append(v)
+    return columns
+
+
+def spans(times, flags):
+    """[start, end) intervals where flags is true."""
+    out, start = [], None
+    for t, f in zip(times, flags):
+        if f and start is None:
+            start = t
+        if not f and start is not None:
+            out.append((start, t))
+            start = None
+    if start is not None:
+        out.append((start, times[-1]))
+    return out
+
+
+def shade(ax, intervals, color, label):
+    for i, (a, b) in enumerate(intervals):
+        ax.axvspan(a, b, color=color, alpha=0.15, lw=0, label=label if i == 0 else None)
+
+
+def interaction_spans(log):
+    return spans(log["time"], [m == "interaction" for m in log["mode"]])
+
+
+def plot_path(log, meta, out):
+    fig, ax = plt.subplots(figsize=(6, 5.5))
+    t = log["time"]
+    modes = log["mode"]
+    inter = [i for i, m in enumerate(modes) if m == "interaction"]
+    t0 = t[inter[0]] if inter else 0.0
+    for mode, style, color, label in (("approach", "--", "tab:purple", "approach"),
+                                      ("retreat", "--", "tab:red", "retreat")):
+        idx = [i for i, m in enumerate(modes) if m == mode]
+        if idx:
+            ax.plot([log["x"][i] for i in idx], [log["y"][i] for i in idx], style, color=color,
+                    label=label)
+    if inter:
+        sc = ax.scatter([log["x"][i] for i in inter], [log["y"][i] for i in inter],
+                        c=[t[i] - t0 for i in inter], s=3, cmap="viridis", label="interaction (body)")
+        ax.scatter([log["ee_x"][i] for i in inter], [log["ee_y"][i] for i in inter],
+                   c=[t[i] - t0 for i in inter], s=1, cmap="viridis", marker=".")
+        fig.colorbar(sc, ax=ax, label="time since interaction start [s]")
+    if meta and meta.get("object") == "door":
+        hx, hy = meta["hinge"][:2]
+        w = meta["width"]
+        for angle, ls, lab in ((log["object_angle"][0], "-", "door, start"),
+                               (log["object_angle"][-1], ":", "door, end")):
+            yaw = meta["closed_yaw"] + meta["opening_sign"] * angle
+            ax.plot([hx, hx + w * math.cos(yaw)], [hy, hy + w * math.sin(yaw)], ls, color="k",
+                    lw=3, label=lab)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title("Door: top-down view (Fig. 5)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+
+
+def plot_costs_and_angle(log, out, title, angle_unit_deg):
+    cost_cols = [k for k in log if k.startswith("cost_")]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    t = log["time"]
+    for k in cost_cols:
+        a1.plot(t, log[k], label=k[5:])
+    a1.set_ylabel("stage cost")
+    a1.set_yscale("symlog", linthresh=1.0)
+    a1.legend(fontsize=8, ncol=3)
+    shade(a1, interaction_spans(log), "tab:blue", "interaction")
+    scale = 180.0 / math.pi if angle_unit_deg else 1.0
+    a2.plot(t, [v * scale for v in log["object_angle"]], label="angle")
+    a2.plot(t, [v * scale for v in log["object_reference"]], "--", label="reference")
+    a2.set_ylabel("door angle [deg]" if angle_unit_deg else "angle [rad]")
+    a2.set_xlabel("time [s]")
+    shade(a2, interaction_spans(log), "tab:blue", "interaction")
+    a2.legend(fontsize=8)
+    a1.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+
+
+def plot_angle(log, out, title, disturbance):
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    t = log["time"]
+    ax.plot(t, log["object_angle"], label="valve angle")
+    ax.plot(t, log["object_reference"], "--", label="reference")
+    shade(ax, interaction_spans(log), "tab:blue", "interaction")
+    if disturbance:
+        shade(ax, spans(t, [d > 0.5 for d in log["disturbed"]]), "tab:red", "disturbance")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("angle [rad]")
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+
+
+def plot_timing(plans, out, title):
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    start = plans["start_time"]
+    ax.plot(start, plans["optimization_seconds"], ".", ms=3, label=r"$\Delta t_{opt}$")
+    released = sorted(r for r, o in zip(plans["release_time"], plans["outcome"])
+                      if o == "released")
+    if len(released) > 1:
+        ax.step(released[1:], [b - a for a, b in zip(released, released[1:])], where="post",
+                label=r"$\Delta t_r$")
+    late = [s for s, o in zip(start, plans["outcome"]) if o == "late"]
+    if late:
+        ax.plot(late, [0.0] * len(late), "rx", label="late (dropped)")
+    ax.axhline(0.1, color="gray", ls=":", lw=1)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("[s]")
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+
+
+def main():
+    if len(sys.argv) != 2:
+        print(__doc__)
+        return 2
+    d = sys.argv[1]
+    made = []
+    for name in ("door", "valve", "valve_disturbance"):
+        path = os.path.join(d, name + ".csv")
+        if not os.path.exists(path):
+            continue
+        log = read_csv(path)
+        plans_path = os.path.join(d, name + "_plans.csv")
+        plans = read_csv(plans_path) if os.path.exists(plans_path) else {}
+        meta_path = os.path.join(d, name + "_meta.json")
+        meta = json.load(open(meta_path)) if os.path.exists(meta_path) else {}
+        if not log:
+            continue
+        if name == "door":
+            plot_path(log, meta, os.path.join(d, "door_path.png"))
+            plot_costs_and_angle(log, os.path.join(d, "door_costs.png"),
+                                 "Door: cost terms and angle (Fig. 6)", True)
+            made += ["door_path.png", "door_costs.png"]
+        elif name == "valve":
+            plot_angle(log, os.path.join(d, "valve_angle.png"),
+                       "Valve: alternating references (Fig. 7)", False)
+            made.append("valve_angle.png")
+        else:
+            plot_angle(log, os.path.join(d, "valve_disturbance.png"),
+                       "Valve: continuous rotation with disturbances (Fig. 8)", True)
+            made.append("valve_disturbance.png")
+        if plans:
+            plot_timing(plans, os.path.join(d, name + "_timing.png"),
+                        name + ": optimization and release times (Fig. 9)")
+            made.append(name + "_timing.png")
+    print("plot.py: wrote " + (", ".join(made) if made else "nothing (no logs found)") +
+          " in " + d)
+    return 0 if made else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
