@@ -1,0 +1,204 @@
+// The door world (paper §V-A, reference.md): a hinged shelf door with a vertical bar handle
+// standing off its panel near the free edge, hinge range 0-90 deg, hinge friction and damping;
+// DoorWorld is the Model that rolls the impedance-controlled AM out against it.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <numbers>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "amppi/bullet/detail/physics.hpp"
+#include "amppi/bullet/detail/revolute.hpp"
+#include "amppi/bullet/interaction_world.hpp"
+#include "amppi/control/detail/validation.hpp"
+
+namespace amppi {
+
+/// Geometry, mass, placement and hinge of the door.
+///
+/// Door frame O (`hinge_position`, `heading`): origin on the hinge axis at the panel's lower
+/// edge, z_O = z_W the hinge axis, x_O (at `heading` from x_W about z_W) from the hinge to the
+/// free edge of the closed panel, y_O the normal of the panel's handle side. The door opens
+/// towards +y_O (it is pulled), with o_d = rotation about +z_W, 0 (closed) to max_angle (open).
+struct DoorParams {
+  Eigen::Vector3d hinge_position{0.0, 0.0, 0.5};  ///< O in F_W [m]
+  double heading = 0.0;                           ///< angle from x_W to x_O about z_W [rad]
+  double width = 0.36;       ///< panel, hinge to free edge [m]
+  double height = 0.75;      ///< panel [m]
+  double thickness = 0.018;  ///< panel [m]
+  double mass = 3.0;         ///< panel (the handle is massless) [kg]
+  double handle_length = 0.16;      ///< bar length between its standoffs [m]
+  double handle_standoff = 0.057;   ///< bar axis to the panel's handle side [m]
+  double handle_radius = 0.01;      ///< bar collision radius [m]
+  double handle_leg_radius = 0.008; ///< standoff collision radius [m]
+  double handle_edge_offset = 0.04; ///< bar axis to the free edge [m]
+  double handle_height = 0.375;     ///< bar centre above the panel's lower edge [m]
+  double max_angle = std::numbers::pi / 2;  ///< hinge upper limit [rad]
+  double hinge_friction = 0.5;  ///< Coulomb friction torque of the hinge [N m]
+  double hinge_damping = 0.5;   ///< viscous damping of the hinge [N m s/rad]
+
+  /// Throws std::invalid_argument naming the first bad field.
+  void validate() const {
+    const char* owner = "DoorParams";
+    detail::require_finite(owner, "hinge_position", hinge_position);
+    if (!std::isfinite(heading)) {
+      detail::fail_parameter(owner, "heading", detail::to_text(heading), "finite");
+    }
+    detail::require_positive(owner, "width", width);
+    detail::require_positive(owner, "height", height);
+    detail::require_positive(owner, "thickness", thickness);
+    detail::require_positive(owner, "mass", mass);
+    detail::require_positive(owner, "handle_length", handle_length);
+    detail::require_positive(owner, "handle_standoff", handle_standoff);
+    detail::require_positive(owner, "handle_radius", handle_radius);
+    detail::require_positive(owner, "handle_leg_radius", handle_leg_radius);
+    detail::require_positive(owner, "handle_edge_offset", handle_edge_offset);
+    detail::require_positive(owner, "max_angle", max_angle);
+    bullet_detail::require_non_negative(owner, "hinge_friction", hinge_friction);
+    bullet_detail::require_non_negative(owner, "hinge_damping", hinge_damping);
+    if (!(handle_standoff > handle_radius)) {
+      detail::fail_parameter(owner, "handle_standoff", detail::to_text(handle_standoff),
+                             "greater than handle_radius = " + detail::to_text(handle_radius) +
+                                 ", leaving a gap behind the bar");
+    }
+    if (!(handle_edge_offset < width)) {
+      detail::fail_parameter(owner, "handle_edge_offset", detail::to_text(handle_edge_offset),
+                             "less than width = " + detail::to_text(width));
+    }
+    const double half = 0.5 * handle_length + handle_leg_radius;
+    if (!(handle_height - half >= 0.0 && handle_height + half <= height)) {
+      detail::fail_parameter(owner, "handle_height", detail::to_text(handle_height),
+                             "such that the handle lies on the panel, in [" +
+                                 detail::to_text(half) + ", " + detail::to_text(height - half) +
+                                 "]");
+    }
+    if (!(max_angle < std::numbers::pi)) {
+      detail::fail_parameter(owner, "max_angle", detail::to_text(max_angle), "less than pi");
+    }
+  }
+
+  /// The bar's axis end points (lower, upper) in O for the closed door.
+  Eigen::Vector3d handle_bottom_in_door_frame() const {
+    return {width - handle_edge_offset, 0.5 * thickness + handle_standoff,
+            handle_height - 0.5 * handle_length};
+  }
+  Eigen::Vector3d handle_top_in_door_frame() const {
+    return handle_bottom_in_door_frame() + Eigen::Vector3d(0.0, 0.0, handle_length);
+  }
+};
+
+namespace bullet_detail {
+
+/// Child indices of the door's compound shape.
+enum DoorPart : int { kPanel = 0, kHandleBar = 1, kHandleLegLow = 2, kHandleLegHigh = 3 };
+
+/// The door panel with its handle, turning about z_O (see RevoluteJoint): the body's frame is O
+/// turned by the door angle, so its shapes are placed in O.
+class DoorBody {
+ public:
+  using Params = DoorParams;
+
+  DoorBody(const DoorParams& p, double contact_friction)
+      : p_(p),
+        panel_(btVector3(0.5 * p.width, 0.5 * p.thickness, 0.5 * p.height)),
+        bar_(p.handle_radius, p.handle_length),
+        leg_(p.handle_leg_radius, p.handle_standoff),
+        bar_bottom_(p.handle_bottom_in_door_frame()),
+        bar_top_(p.handle_top_in_door_frame()) {
+    btTransform t = btTransform::getIdentity();
+    t.setOrigin(btVector3(0.5 * p.width, 0.0, 0.5 * p.height));
+    shape_.addChildShape(t, &panel_);  // kPanel
+    t.setOrigin(to_bt(0.5 * (bar_bottom_ + bar_top_)));
+    shape_.addChildShape(t, &bar_);  // kHandleBar
+    const double leg_y = 0.5 * p.thickness + 0.5 * p.handle_standoff;
+    t.setOrigin(btVector3(bar_bottom_.x(), leg_y, bar_bottom_.z()));
+    shape_.addChildShape(t, &leg_);  // kHandleLegLow
+    t.setOrigin(btVector3(bar_top_.x(), leg_y, bar_top_.z()));
+    shape_.addChildShape(t, &leg_);  // kHandleLegHigh
+
+    btRigidBody::btRigidBodyConstructionInfo info(1.0, nullptr, &shape_);
+    info.m_friction = contact_friction;
+    info.m_restitution = 0.0;
+    info.m_linearSleepingThreshold = 0.0;
+    info.m_angularSleepingThreshold = 0.0;
+    body_ = std::make_unique<btRigidBody>(info);
+    body_->setUserIndex(kObject);
+    body_->forceActivationState(DISABLE_DEACTIVATION);
+    // The panel about its edge: m (w^2 / 3 + d^2 / 12); the handle is massless.
+    const double axis_inertia =
+        p.mass * (p.width * p.width / 3.0 + p.thickness * p.thickness / 12.0);
+    joint_ = std::make_unique<RevoluteJoint>(*body_, p.hinge_position, p.heading, axis_inertia,
+                                             p.hinge_friction, p.hinge_damping, 0.0, p.max_angle);
+    set_state(0.0, 0.0);
+  }
+  DoorBody(const DoorBody&) = delete;
+  DoorBody& operator=(const DoorBody&) = delete;
+
+  const DoorParams& params() const { return p_; }
+  btRigidBody& body() { return *body_; }
+  const btRigidBody& body() const { return *body_; }
+  btTypedConstraint& joint() { return joint_->constraint(); }
+
+  void set_state(double angle, double rate) { joint_->set_state(angle, rate); }
+  void before_substep(double h) { joint_->before_substep(h); }
+  SelfIntegrated& integrator() { return *joint_; }
+  double angle() const { return joint_->angle(); }
+  double rate() const { return joint_->rate(); }
+
+  /// Unit normal of the panel's handle side, F_W.
+  Eigen::Vector3d normal() const {
+    const btMatrix3x3& b = body_->getWorldTransform().getBasis();
+    return {b[0][1], b[1][1], b[2][1]};
+  }
+
+  /// The bar's axis end points in F_W (lower, upper), at the current door angle.
+  Eigen::Vector3d handle_bottom() const { return world_point(bar_bottom_); }
+  Eigen::Vector3d handle_top() const { return world_point(bar_top_); }
+
+  /// The point of the bar's axis closest to p (r_o of eq. 19).
+  Eigen::Vector3d closest_point(const Eigen::Vector3d& point) const {
+    const Eigen::Vector3d a = handle_bottom();
+    const Eigen::Vector3d ab = handle_top() - a;
+    const double s = std::clamp((point - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    return a + s * ab;
+  }
+
+  /// A level pose in front of the handle: rod along -normal, hook tip at the bar's centre
+  /// height, `distance` in front of the bar's axis.
+  void hover_pose(const AerialManipulatorGeometry& g, double distance, Eigen::Vector3d& position,
+                  Eigen::Matrix3d& attitude) const {
+    const Eigen::Vector3d x = -normal();
+    const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+    attitude.col(0) = x;
+    attitude.col(1) = z.cross(x);
+    attitude.col(2) = z;
+    const Eigen::Vector3d centre = 0.5 * (handle_bottom() + handle_top());
+    position = centre - (distance + g.rod_length) * x + g.hook_length * z;
+  }
+
+ private:
+  Eigen::Vector3d world_point(const Eigen::Vector3d& in_o) const {
+    return to_eigen(body_->getWorldTransform() * to_bt(in_o));
+  }
+
+  DoorParams p_;
+  btBoxShape panel_;
+  btCapsuleShapeZ bar_;
+  btCapsuleShape leg_;  // along y
+  btCompoundShape shape_{true, 4};
+  Eigen::Vector3d bar_bottom_, bar_top_;  // in O
+  std::unique_ptr<btRigidBody> body_;
+  std::unique_ptr<RevoluteJoint> joint_;
+};
+
+}  // namespace bullet_detail
+
+/// The door world as an amppi Model (see InteractionWorld).
+using DoorWorld = InteractionWorld<bullet_detail::DoorBody>;
+using DoorWorldParams = DoorWorld::Params;
+
+}  // namespace amppi

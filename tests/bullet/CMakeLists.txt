@@ -1,0 +1,10 @@
+# Tests of the Bullet door and valve worlds (include/amppi/bullet) and of their costs
+# (include/amppi/costs/interaction.hpp).
+if(NOT TARGET amppi::bullet)
+  message(STATUS "amppi: Bullet not found; the tests of amppi::bullet are skipped")
+  return()
+endif()
+foreach(name conformance)
+  amppi_add_test(NAME bullet_${name}_test SOURCES ${name}_test.cpp LIBS amppi::bullet
+                 TIMEOUT 120 LABELS bullet)
+endforeach()
