@@ -11,6 +11,7 @@
 #include "amppi/control/reference.hpp"
 #include "amppi/control/rigid_body.hpp"
 #include "amppi/control/types.hpp"
+#include "amppi/lie/detail/mat3.hpp"
 #include "amppi/lie/se3.hpp"
 #include "amppi/lie/so3.hpp"
 
@@ -119,23 +120,23 @@ class ImpedanceController {
   /// w_c of eq. (10), [force; torque] in F_B, saturated to params().wrench_limit if set.
   Vector6d wrench(const RigidBodyState& x, const ReferenceState& ref,
                   const Vector6d& w_ext_estimate = Vector6d::Zero()) const {
-    const Eigen::Matrix3d rt = x.attitude.transpose();
-    const Eigen::Matrix3d m = ref.attitude.transpose() * x.attitude;  // R_{B,r}^T R_B
+    const Eigen::Matrix3d& r_b = x.attitude;
+    const Eigen::Matrix3d m = detail::transpose_mul(ref.attitude, r_b);  // R_{B,r}^T R_B
     const Eigen::Vector3d v = x.linear_velocity;
     const Eigen::Vector3d omega = x.angular_velocity;
 
     Vector6d q_e;  // eq. (9)
-    q_e.head<3>() = rt * (x.position - ref.position);
+    q_e.head<3>() = detail::transpose_mul(r_b, Eigen::Vector3d(x.position - ref.position));
     q_e.tail<3>() = so3::vee(m);  // vee() takes the skew part: 1/2 (M - M^T)^vee
-    const Eigen::Vector3d v_ref_b = rt * ref.linear_velocity;
-    const Eigen::Vector3d omega_ref_b = m.transpose() * ref.angular_velocity;
+    const Eigen::Vector3d v_ref_b = detail::transpose_mul(r_b, ref.linear_velocity);
+    const Eigen::Vector3d omega_ref_b = detail::transpose_mul(m, ref.angular_velocity);
     Vector6d t_e;
     t_e.head<3>() = v - v_ref_b;
     t_e.tail<3>() = omega - omega_ref_b;
 
-    Vector6d a_b;  // a_r in F_B
-    a_b.head<3>() = rt * ref.acceleration.head<3>();
-    a_b.tail<3>() = m.transpose() * ref.acceleration.tail<3>();
+    Vector6d a_b;  // a_r in F_B (see ImpedanceParams::transport_feedforward)
+    a_b.head<3>() = detail::transpose_mul(r_b, Eigen::Vector3d(ref.acceleration.head<3>()));
+    a_b.tail<3>() = detail::transpose_mul(m, Eigen::Vector3d(ref.acceleration.tail<3>()));
     if (params_.transport_feedforward) {
       a_b.head<3>() -= omega.cross(v_ref_b);
       a_b.tail<3>() -= omega.cross(omega_ref_b);
@@ -144,10 +145,11 @@ class ImpedanceController {
     // C(t) t + m g (eqs. 3-4), written out to share the products.
     Vector6d w;
     const RigidBodyParams& bp = body_.params();
-    w.head<3>() = bp.mass * (omega.cross(v) + bp.gravity * x.attitude.row(2).transpose());
+    w.head<3>() = bp.mass * (omega.cross(v) + bp.gravity * r_b.row(2).transpose());
     w.tail<3>() = omega.cross(inertia_.tail<3>().cwiseProduct(omega));
     w += inertia_.cwiseProduct(a_b);  // J a_r
 
+    // (J J_v^-1 - I) w_hat - J J_v^-1 (D_v t_e + K_v q_e), with the products precomputed.
     if (diagonal_) {
       w -= diag_damping_.cwiseProduct(t_e) + diag_stiffness_.cwiseProduct(q_e);
       w += diag_estimate_.cwiseProduct(w_ext_estimate);
@@ -167,7 +169,7 @@ class ImpedanceController {
   Matrix6d gain_stiffness_;  // J J_v^{-1} K_v
   Matrix6d gain_estimate_;   // J J_v^{-1} - I
   bool diagonal_ = false;    // all three gains diagonal (Table I): coefficient-wise products
-  Vector6d diag_damping_, diag_stiffness_, diag_estimate_;
+  Vector6d diag_damping_, diag_stiffness_, diag_estimate_;  // their diagonals
   std::optional<Vector6d> limit_;
 };
 

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 
 #include "amppi/control/types.hpp"
+#include "amppi/lie/detail/mat3.hpp"
 #include "amppi/lie/so3.hpp"
 
 namespace amppi {
@@ -44,8 +45,8 @@ struct ReferenceIntegrator {
     x_r.linear_velocity += dt * a_lin;
     const Eigen::Vector3d omega = x_r.angular_velocity;
     const Eigen::Vector3d magnus =
-        dt * omega + (0.5 * dt * dt) * alpha + (dt * dt * dt / 12.0) * omega.cross(alpha);
-    x_r.attitude = x_r.attitude * so3::exp(magnus);
+        dt * omega + (0.5 * dt * dt) * alpha + (dt * dt * dt * (1.0 / 12.0)) * omega.cross(alpha);
+    x_r.attitude = detail::mul(x_r.attitude, so3::exp(magnus));
     x_r.angular_velocity += dt * alpha;
     x_r.acceleration = a_r;
   }

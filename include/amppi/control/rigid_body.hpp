@@ -6,6 +6,7 @@
 
 #include "amppi/control/detail/validation.hpp"
 #include "amppi/control/types.hpp"
+#include "amppi/lie/detail/mat3.hpp"
 #include "amppi/lie/so3.hpp"
 
 namespace amppi {
@@ -116,31 +117,35 @@ class RigidBody {
 
   /// Advances x by dt under w_c and w_ext held constant, eqs. (1)-(3) (see the class comment).
   void integrate(RigidBodyState& x, const Vector6d& w_c, const Vector6d& w_ext, double dt) const {
-    const Vector6d w = w_c + w_ext;
-    const Eigen::Vector3d f = w.head<3>();
-    const Eigen::Vector3d tau = w.tail<3>();
-    const Eigen::Matrix3d r0 = x.attitude;
+    // Read by halves, as the controller writes them (see ImpedanceController::wrench).
+    const Eigen::Vector3d f = w_c.head<3>() + w_ext.head<3>();
+    const Eigen::Vector3d tau = w_c.tail<3>() + w_ext.tail<3>();
+    const Eigen::Matrix3d& r0 = x.attitude;  // overwritten last
+    const Eigen::Vector3d v0 = x.linear_velocity;
     const Eigen::Vector3d omega0 = x.angular_velocity;
-    const Eigen::Vector3d l_body0 = inertia_.cwiseProduct(omega0);
+    const Eigen::Vector3d l0 = inertia_.cwiseProduct(omega0);  // I omega, in F_B
 
     // Predictor for the end rate (Euler's equation, eq. 3 lower half), then eq. (2) with the
-    // mean rate: second-order accurate attitude.
+    // mean rate: a second-order accurate attitude, R1 = R0 E.
     const Eigen::Vector3d omega1p =
-        omega0 + dt * inverse_inertia_.cwiseProduct(tau - omega0.cross(l_body0));
-    const Eigen::Matrix3d r1 = r0 * so3::exp((0.5 * dt) * (omega0 + omega1p));
+        omega0 + dt * inverse_inertia_.cwiseProduct(tau - omega0.cross(l0));
+    const Eigen::Matrix3d e = so3::exp((0.5 * dt) * (omega0 + omega1p));
+    const Eigen::Matrix3d r1 = detail::mul(r0, e);
 
-    // Momenta in F_W change only by the applied wrench (trapezoid over the step): the same
-    // physics as eq. (3) without its frame terms, so they are conserved exactly when w = 0.
-    const Eigen::Matrix3d r_sum = r0 + r1;
-    const Eigen::Vector3d v_world0 = r0 * x.linear_velocity;
-    Eigen::Vector3d v_world1 = v_world0 + (0.5 * dt * inverse_mass_) * (r_sum * f);
-    v_world1.z() -= dt * params_.gravity;
-    const Eigen::Vector3d l_world1 = r0 * l_body0 + (0.5 * dt) * (r_sum * tau);
-
-    x.position += (0.5 * dt) * (v_world0 + v_world1);  // eq. (1)
+    // Momenta in F_W change only by the applied wrench, by the trapezoid over the step:
+    //   m R1 v1 = m R0 v0 + h/2 (R0 + R1) f - m g h z_W,  R1 I w1 = R0 I w0 + h/2 (R0 + R1) tau.
+    // Read in F_B (R1^T R0 = E^T) they need no product with R0 or R1.
+    const double c = 0.5 * dt * inverse_mass_;
+    const Eigen::Vector3d cf = c * f;
+    x.linear_velocity = detail::transpose_mul(e, Eigen::Vector3d(v0 + cf)) + cf -
+                        (dt * params_.gravity) * r1.row(2).transpose();
+    const Eigen::Vector3d half_tau = (0.5 * dt) * tau;
+    x.angular_velocity = inverse_inertia_.cwiseProduct(
+        detail::transpose_mul(e, Eigen::Vector3d(l0 + half_tau)) + half_tau);
+    // Eq. (1) by the trapezoid: r1 = r0 + h/2 (R0 v0 + R1 v1) = r0 + h/2 R0 (v0 + E v1).
+    x.position +=
+        (0.5 * dt) * detail::mul(r0, Eigen::Vector3d(v0 + detail::mul(e, x.linear_velocity)));
     x.attitude = r1;
-    x.linear_velocity = r1.transpose() * v_world1;
-    x.angular_velocity = inverse_inertia_.cwiseProduct(r1.transpose() * l_world1);
   }
 
  private:

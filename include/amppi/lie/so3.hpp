@@ -8,6 +8,8 @@
 #include <Eigen/SVD>
 #include <cmath>
 
+#include "amppi/lie/detail/mat3.hpp"
+
 namespace amppi::so3 {
 
 /// [w]_x: the skew-symmetric matrix with [w]_x a = w x a (paper, footnote 1).
@@ -40,9 +42,14 @@ struct RodriguesCoefficients {
 
 inline RodriguesCoefficients rodrigues(double x) {
   if (x < kSeriesAngleSquared) {
-    const double a = 1.0 - x / 6.0 * (1.0 - x / 20.0 * (1.0 - x / 42.0 * (1.0 - x / 72.0)));
-    const double b =
-        0.5 * (1.0 - x / 12.0 * (1.0 - x / 30.0 * (1.0 - x / 56.0 * (1.0 - x / 90.0))));
+    // Estrin's scheme with multiplications only: a short dependency chain (the attitude update
+    // of one controller period waits on it) and no division (~10x a multiplication).
+    const double x2 = x * x;
+    const double x4 = x2 * x2;
+    const double a =
+        (1.0 - x * (1.0 / 6.0)) + x2 * ((1.0 / 120.0) - x * (1.0 / 5040.0)) + x4 * (1.0 / 362880.0);
+    const double b = (0.5 - x * (1.0 / 24.0)) + x2 * ((1.0 / 720.0) - x * (1.0 / 40320.0)) +
+                     x4 * (1.0 / 3628800.0);
     return {a, b};
   }
   const double t = std::sqrt(x);
@@ -88,7 +95,7 @@ inline Eigen::Vector3d log(const Eigen::Matrix3d& r) {
     // t / sin(t): the rounding of sin_t cancels between t = atan2(sin_t, .) and sin_t, so the
     // quotient is accurate for any t > 0; its series only avoids 0/0 at the identity.
     const double x = t * t;
-    const double k = x < 1e-6 ? 1.0 + x / 6.0 + x * x * (7.0 / 360.0) : t / sin_t;
+    const double k = x < 1e-6 ? 1.0 + x * (1.0 / 6.0 + x * (7.0 / 360.0)) : t / sin_t;
     return k * s;
   }
   // Near pi: n n^T = (R + R^T - 2 cos(t) I) / (2 (1 - cos t)); take the largest diagonal entry.
@@ -109,12 +116,13 @@ inline Eigen::Matrix3d right_jacobian(const Eigen::Vector3d& phi) {
   // c = (t - sin t) / t^3 = (1 - a) / x; (1 - a) cancels for small t, so below t = 0.5 use the
   // series sum_k (-1)^k x^k / (2k + 3)! (truncation < 2e-16 relative there).
   const double c =
-      x < 0.25 ? 1.0 / 6.0 + x * (-1.0 / 120.0 +
-                                  x * (1.0 / 5040.0 +
-                                       x * (-1.0 / 362880.0 +
-                                            x * (1.0 / 39916800.0 +
-                                                 x * (-1.0 / 6227020800.0 + x / 1307674368000.0)))))
-               : (1.0 - a) / x;
+      x < 0.25
+          ? 1.0 / 6.0 + x * (-1.0 / 120.0 +
+                             x * (1.0 / 5040.0 +
+                                  x * (-1.0 / 362880.0 +
+                                       x * (1.0 / 39916800.0 + x * (-1.0 / 6227020800.0 +
+                                                                    x * (1.0 / 1307674368000.0))))))
+          : (1.0 - a) / x;
   const Eigen::Matrix3d w = hat(phi);
   return Eigen::Matrix3d::Identity() - b * w + c * w * w;
 }
@@ -131,7 +139,7 @@ inline Eigen::Matrix3d right_jacobian_inverse(const Eigen::Vector3d& phi) {
   double e;
   if (x < 0.04) {
     e = 1.0 / 12.0 +
-        x * (1.0 / 720.0 + x * (1.0 / 30240.0 + x * (1.0 / 1209600.0 + x / 47900160.0)));
+        x * (1.0 / 720.0 + x * (1.0 / 30240.0 + x * (1.0 / 1209600.0 + x * (1.0 / 47900160.0))));
   } else {
     const double t = std::sqrt(x);
     e = 1.0 / x - std::cos(0.5 * t) / (2.0 * t * std::sin(0.5 * t));
@@ -143,7 +151,7 @@ inline Eigen::Matrix3d right_jacobian_inverse(const Eigen::Vector3d& phi) {
 /// Eq. (2) integrated exactly for a body rate omega held constant over dt: R(t+dt) = R Exp(omega
 /// dt).
 inline Eigen::Matrix3d step(const Eigen::Matrix3d& r, const Eigen::Vector3d& omega, double dt) {
-  return r * exp(omega * dt);
+  return amppi::detail::mul(r, exp(omega * dt));
 }
 
 /// Geodesic angle between two attitudes, |Log(R_a^T R_b)| in [0, pi].
@@ -163,7 +171,7 @@ inline Eigen::Matrix3d interpolate(const Eigen::Matrix3d& r_a, const Eigen::Matr
 /// Equals sin(angle) * axis of R_{B,r}^T R_B: the geometric error of Lee et al. [24].
 inline Eigen::Vector3d attitude_error(const Eigen::Matrix3d& r_b, const Eigen::Matrix3d& r_b_ref) {
   // (M - M^T)^vee / 2 with M = R_r^T R; vee() already takes the skew part.
-  return vee(r_b_ref.transpose() * r_b);
+  return vee(amppi::detail::transpose_mul(r_b_ref, r_b));
 }
 
 /// Unit quaternion -> rotation matrix (the quaternion is normalised first).
