@@ -29,7 +29,7 @@ struct ValveParams {
   double rim_radius = 0.11;          ///< rim centre line [m] (outer diameter 0.24 m)
   double rim_section_radius = 0.01;  ///< rim tube [m]
   int rim_segments = 16;             ///< capsules approximating the rim
-  double spoke_radius = 0.008;       ///< collision radius of the three spokes [m]
+  double spoke_radius = 0.01;        ///< collision radius of the three spokes [m]
   double hub_radius = 0.02;          ///< [m]
   double hub_height = 0.03;          ///< [m]
   double mass = 0.5;                 ///< [kg]; inertia of a ring of radius rim_radius

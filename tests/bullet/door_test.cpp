@@ -1,0 +1,199 @@
+// The door world: hinge limits, friction and damping, the hook pulling the handle open, the
+// contact force's direction and (in a static push) magnitude, the unwanted-contact flag, and
+// placement.
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "amppi/bullet/door.hpp"
+#include "scenes.hpp"
+
+namespace amppi {
+namespace {
+
+constexpr double kDt = 0.015;
+
+/// A door-only scene: the AM hovering 1 m away, the door at `angle` turning at `rate`.
+InteractionState door_alone(const DoorWorld& w, double angle, double rate) {
+  InteractionState x = w.hover_state(1.0);
+  x.object_angle = angle;
+  x.object_rate = rate;
+  return x;
+}
+
+TEST(DoorWorld, StaysWithinItsLimitsWhenThrownAgainstThem) {
+  DoorWorldParams p;
+  p.object.hinge_friction = 0.0;
+  p.object.hinge_damping = 0.0;
+  DoorWorld world(p);
+  const double max = p.object.max_angle;
+  // Thrown open at 3 rad/s from 1.2 rad, then shut at 3 rad/s from 0.4 rad.
+  for (const auto& [start, rate] : {std::pair{1.2, 3.0}, std::pair{0.4, -3.0}}) {
+    world.reset(door_alone(world, start, rate));
+    double lowest = start, highest = start;
+    for (int i = 0; i < 100; ++i) {
+      world.step(Vector6d::Zero(), kDt);
+      lowest = std::min(lowest, world.state().object_angle);
+      highest = std::max(highest, world.state().object_angle);
+    }
+    // The limits are speculative: the door arrives at the stop within 1 mrad and stays there.
+    EXPECT_GE(lowest, -1e-3);
+    EXPECT_LE(highest, max + 1e-3);
+    EXPECT_NEAR(world.state().object_angle, rate > 0 ? max : 0.0, 1e-3);
+    EXPECT_NEAR(world.state().object_rate, 0.0, 1e-6) << "no bounce";
+  }
+}
+
+TEST(DoorWorld, HingeFrictionAndDampingDecelerateAsModelled) {
+  DoorWorldParams p;
+  p.object.hinge_friction = 0.2;  // N m
+  p.object.hinge_damping = 0.3;   // N m s / rad
+  DoorWorld world(p);
+  const double inertia = p.object.mass * (p.object.width * p.object.width / 3.0 +
+                                          p.object.thickness * p.object.thickness / 12.0);
+  world.reset(door_alone(world, 0.2, 1.5));
+  // I dw/dt = -friction - damping w, integrated at the model's 3.75 ms.
+  double angle = 0.2, rate = 1.5;
+  const double h = kDt / world.params().physics.controller_substeps;
+  for (int i = 0; i < 40; ++i) {
+    world.step(Vector6d::Zero(), kDt);
+    for (int k = 0; k < world.params().physics.controller_substeps && rate > 0.0; ++k) {
+      rate = std::max(0.0, rate + h * (-p.object.hinge_friction - p.object.hinge_damping * rate) /
+                                      inertia);
+      angle += h * rate;
+    }
+  }
+  EXPECT_NEAR(world.state().object_rate, rate, 1e-3);
+  EXPECT_NEAR(world.state().object_angle, angle, 1e-3);
+  EXPECT_LT(world.state().object_rate, 1.0);
+}
+
+TEST(DoorWorld, HookBehindTheHandlePulledAwayOpensTheDoor) {
+  DoorWorld world;
+  const InteractionState x0 = testing::pulling_door_state(world);
+  world.reset(x0);
+  // The hook starts behind the bar, 1.7 cm short of touching it, and clear of everything.
+  EXPECT_LT((x0.end_effector - x0.object_point).norm(), 0.035);
+  EXPECT_FALSE(world.state().hook_contact);
+  int contact_steps = 0;
+  for (int i = 0; i < 150; ++i) {
+    world.step(Vector6d::Zero(), kDt);
+    const InteractionState& x = world.state();
+    if (!x.hook_contact) continue;
+    ++contact_steps;
+    // The force on the handle points along the direction the handle moves as the door opens:
+    // the tangent of its circle about the hinge, z_W x (handle - hinge).
+    const Eigen::Vector3d radial = x.object_point - world.params().object.hinge_position;
+    const Eigen::Vector3d opening = Eigen::Vector3d::UnitZ().cross(radial).normalized();
+    if (x.hook_force.norm() > 0.5) {
+      EXPECT_GT(x.hook_force.dot(opening), 0.8 * x.hook_force.norm()) << "step " << i;
+    }
+    EXPECT_LT(x.hook_force.norm(), 20.0);
+  }
+  EXPECT_GT(contact_steps, 100);
+  EXPECT_GT(world.state().object_angle, 0.3);   // about 17 deg in 2.25 s
+  EXPECT_GT(world.state().object_rate, 0.05);
+  // The hook stayed engaged: still within eq. (19)'s d_min = 3 cm of the handle.
+  EXPECT_LT((world.state().end_effector - world.state().object_point).norm(), 0.03);
+}
+
+TEST(DoorWorld, StaticPushOnThePanelReportsTheAppliedForce) {
+  DoorWorld world;
+  const DoorParams& d = world.params().object;
+  // Level, rod along -y_O, hook tip 5 mm in front of the panel at (0.15, 0.6) in O, and the
+  // reference 20 cm into the door: the spring K_v,pos (r_r - r) pushes the door against its
+  // closed stop, so nothing moves and the force on the door equals the spring's.
+  InteractionState x = world.hover_state();
+  const double hook_radius = world.params().geometry.rod_radius;
+  const Eigen::Vector3d tip(0.15, 0.5 * d.thickness + hook_radius + 0.005, 0.6);
+  x.body.position = d.hinge_position + tip - x.body.attitude * world.params().geometry.end_effector();
+  x.reference.position = x.body.position - Eigen::Vector3d(0.0, 0.2, 0.0);
+  world.reset(x);
+  Eigen::Vector3d force = Eigen::Vector3d::Zero(), spring = Eigen::Vector3d::Zero();
+  const double k = world.params().impedance.stiffness(0, 0);
+  int n = 0;
+  for (int i = 0; i < 300; ++i) {
+    world.step(Vector6d::Zero(), kDt);
+    const InteractionState& s = world.state();
+    EXPECT_FALSE(s.unwanted_contact);
+    if (i < 200) continue;  // settle for 3 s
+    force += s.hook_force;
+    spring += k * (s.reference.position - s.body.position);
+    ++n;
+  }
+  force /= n;
+  spring /= n;
+  EXPECT_NEAR(world.state().object_angle, 0.0, 1e-3);
+  EXPECT_NEAR(world.state().body.linear_velocity.norm(), 0.0, 1e-3);
+  // Into the door (-y_O), about 3 N, within 1 % of the applied force.
+  EXPECT_GT(-force.y(), 0.99 * force.norm());
+  EXPECT_GT(force.norm(), 2.5);
+  EXPECT_NEAR(force.norm(), spring.norm(), 0.01 * spring.norm());
+  EXPECT_LT((force - spring).norm(), 0.01 * spring.norm());
+}
+
+TEST(DoorWorld, PlatformTouchingTheDoorIsUnwantedContact) {
+  DoorWorld world;
+  // Turned around (the rod points away) and flying backwards into the panel.
+  InteractionState x = world.hover_state(0.3);
+  x.body.attitude = bullet_detail::heading_rotation(std::numbers::pi / 2);  // x_B = +y_W
+  x.body.position.y() = 0.3;
+  x.reference.attitude = x.body.attitude;
+  x.reference.position = x.body.position - Eigen::Vector3d(0.0, 0.3, 0.0);
+  world.reset(x);
+  bool unwanted = false, hook = false;
+  for (int i = 0; i < 100; ++i) {
+    world.step(Vector6d::Zero(), kDt);
+    unwanted = unwanted || world.state().unwanted_contact;
+    hook = hook || world.state().hook_contact;
+  }
+  EXPECT_TRUE(unwanted);
+  EXPECT_FALSE(hook);
+  EXPECT_TRUE(world.state().hook_force.isZero());
+}
+
+TEST(DoorWorld, PlacementMovesTheWholeScene) {
+  DoorWorld world;
+  DoorWorldParams p;
+  p.object.hinge_position = Eigen::Vector3d(2.0, -1.0, 0.7);
+  p.object.heading = 2.0;
+  DoorWorld placed(p);
+  world.reset(testing::pulling_door_state(world));
+  placed.reset(testing::pulling_door_state(placed));
+  for (int i = 0; i < 100; ++i) {
+    world.step(Vector6d::Zero(), kDt);
+    placed.step(Vector6d::Zero(), kDt);
+  }
+  EXPECT_GT(world.state().object_angle, 0.15);
+  EXPECT_NEAR(placed.state().object_angle, world.state().object_angle, 1e-6);
+  const Eigen::Matrix3d r = bullet_detail::heading_rotation(2.0);
+  const Eigen::Vector3d offset = p.object.hinge_position - world.params().object.hinge_position;
+  EXPECT_LT((placed.state().end_effector -
+             (p.object.hinge_position + r * (world.state().end_effector -
+                                             world.params().object.hinge_position)))
+                .norm(),
+            1e-6);
+  EXPECT_LT((placed.state().object_normal - r * world.state().object_normal).norm(), 1e-6);
+  EXPECT_GT(offset.norm(), 1.0);
+}
+
+TEST(DoorWorld, FeaturesDescribeTheHandleAndTheDoor) {
+  DoorWorld world;
+  const DoorParams& d = world.params().object;
+  const InteractionState& x = world.state();
+  // Closed door: normal +y_O, the handle's bar vertical at standoff + half the thickness.
+  EXPECT_LT((x.object_normal - Eigen::Vector3d::UnitY()).norm(), 1e-12);
+  const auto& door = world.object();
+  EXPECT_NEAR((door.handle_top() - door.handle_bottom()).norm(), d.handle_length, 1e-12);
+  EXPECT_NEAR(door.handle_bottom().y(), d.hinge_position.y() + 0.5 * d.thickness + d.handle_standoff,
+              1e-12);
+  // hover_state: the hook 0.3 m in front of the bar's centre, the rod along -normal.
+  EXPECT_NEAR((x.end_effector - x.object_point).norm(), 0.3, 1e-12);
+  EXPECT_LT((x.rod_direction + x.object_normal).norm(), 1e-12);
+  EXPECT_NEAR(x.floor_clearance,
+              x.body.position.z() - 0.5 * world.params().geometry.body_height, 1e-12);
+}
+
+}  // namespace
+}  // namespace amppi
