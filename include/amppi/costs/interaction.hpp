@@ -1,0 +1,142 @@
+// The interaction costs of the paper's §III-C, eqs. (18)-(21), and the two the tasks need beyond
+// them (floor clearance, unwanted contact), as TermCost terms on an InteractionState; and DoorCost
+// and ValveCost, the paper's interaction-mode costs with Table II's weights as defaults.
+//
+// Each term holds its own Q and reference and evaluates one state; TermCost sums them and reports
+// each on its own (stage_terms / terminal_terms), which is what Fig. 6 plots. The terms only read
+// InteractionState's fields (amppi/bullet/interaction_state.hpp, which needs no Bullet).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string_view>
+
+#include <Eigen/Core>
+
+#include "amppi/bullet/interaction_state.hpp"
+#include "amppi/costs/pose.hpp"
+#include "amppi/costs/term_cost.hpp"
+
+namespace amppi {
+
+/// c_o = Q_o (o - o*)^2, eq. (18) with n_o = 1.
+struct ObjectCost {
+  static constexpr std::string_view name = "object";
+  double reference = 0.0;  ///< o* [rad]
+  double weight = 150.0;   ///< Q_o (Table II, door) [1/rad^2]
+
+  template <class State>
+  double operator()(const State& x) const {
+    const double e = x.object_angle - reference;
+    return weight * e * e;
+  }
+};
+
+/// c_d = 0 if d < d_min, else Q_d (d - d_min), eq. (19), with d = |r_EE - r_o| and r_o the
+/// closest point of the handle's bar axis (door) or of the rim's centre line (valve).
+struct DistanceCost {
+  static constexpr std::string_view name = "distance";
+  double weight = 100.0;         ///< Q_d [1/m]
+  double threshold = 0.03;       ///< d_min [m] (Table II, door)
+
+  template <class State>
+  double operator()(const State& x) const {
+    const double d = (x.end_effector - x.object_point).norm();
+    return d < threshold ? 0.0 : weight * (d - threshold);
+  }
+};
+
+/// c_f = Q_f f_i^T f_i, eq. (20), f_i the hook's contact force averaged over the last step.
+struct ForceCost {
+  static constexpr std::string_view name = "force";
+  double weight = 1.0;  ///< Q_f [1/N^2]
+
+  template <class State>
+  double operator()(const State& x) const {
+    return weight * x.hook_force.squaredNorm();
+  }
+};
+
+/// c_or = Q_or (1 - cos gamma), eq. (21). gamma in [0, pi/2] is the angle between the door's
+/// surface normal (of its handle side) and the rod seen from the hook (hook -> body): 0 when the
+/// AM faces the door squarely; a rod pointing away from the door counts as gamma = pi/2.
+struct OrthogonalityCost {
+  static constexpr std::string_view name = "orthogonality";
+  double weight = 100.0;  ///< Q_or
+
+  template <class State>
+  double operator()(const State& x) const {
+    const double cos_gamma = std::clamp(-x.object_normal.dot(x.rod_direction), 0.0, 1.0);
+    return weight * (1.0 - cos_gamma);
+  }
+};
+
+/// Floor clearance (not in the paper; its authors' code has it): 0 above `threshold`, rising
+/// linearly to `weight` at zero clearance and beyond it below the floor:
+/// weight (1 - clearance / threshold).
+struct FloorCost {
+  static constexpr std::string_view name = "floor";
+  double weight = 100.0;   ///< cost at zero clearance
+  double threshold = 0.1;  ///< clearance below which it acts [m]
+
+  template <class State>
+  double operator()(const State& x) const {
+    return x.floor_clearance < threshold ? weight * (1.0 - x.floor_clearance / threshold) : 0.0;
+  }
+};
+
+/// Unwanted contact (not in the paper; its authors' code charges 100 per step in free flight):
+/// `weight` for every step in which the platform or the rod touched the object, or the AM
+/// touched the floor.
+struct UnwantedContactCost {
+  static constexpr std::string_view name = "contact";
+  double weight = 10.0;
+
+  template <class State>
+  double operator()(const State& x) const {
+    return x.unwanted_contact ? weight : 0.0;
+  }
+};
+
+/// The door task's cost in interaction mode, Table II: Q_d 100, d_min 0.03 m, Q_f 1, Q_o 150
+/// with o* = 90 deg, Q_or 100, Q_pos 0, Q_att 0; plus floor clearance and unwanted contact.
+/// Terms, in order: pose (17), object (18), distance (19), force (20), orthogonality (21),
+/// floor, contact. Weights live in each term; the TermCost stage weights (all 1) switch terms
+/// on and off (e.g. for the approach and retreat modes).
+template <class State>
+class DoorCostFor : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost,
+                                    OrthogonalityCost, FloorCost, UnwantedContactCost> {
+  using Base = TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, OrthogonalityCost,
+                        FloorCost, UnwantedContactCost>;
+
+ public:
+  DoorCostFor()
+      : Base(PoseCost{.position_weight = 0.0, .attitude_weight = 0.0},
+             ObjectCost{.reference = std::numbers::pi / 2, .weight = 150.0},
+             DistanceCost{.weight = 100.0, .threshold = 0.03}, ForceCost{.weight = 1.0},
+             OrthogonalityCost{.weight = 100.0}, FloorCost{}, UnwantedContactCost{}) {}
+};
+
+/// The valve task's cost in interaction mode, Table II: Q_d 100, d_min 0.08 m, Q_f 1, Q_o 1
+/// (o* = 0, set it), Q_pos 0, Q_att 10; plus floor clearance and unwanted contact. Terms, in
+/// order: pose (17), object (18), distance (19), force (20), floor, contact.
+template <class State>
+class ValveCostFor : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost,
+                                     FloorCost, UnwantedContactCost> {
+  using Base =
+      TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, FloorCost, UnwantedContactCost>;
+
+ public:
+  ValveCostFor()
+      : Base(PoseCost{.position_weight = 0.0, .attitude_weight = 10.0},
+             ObjectCost{.reference = 0.0, .weight = 1.0},
+             DistanceCost{.weight = 100.0, .threshold = 0.08}, ForceCost{.weight = 1.0},
+             FloorCost{}, UnwantedContactCost{}) {}
+};
+
+/// The costs on the Bullet worlds' state.
+using DoorCost = DoorCostFor<InteractionState>;
+using ValveCost = ValveCostFor<InteractionState>;
+
+}  // namespace amppi
