@@ -1,0 +1,95 @@
+// The closed-loop free-flight model of eqs. (14)-(15): the AM under the impedance controller,
+// driven only by the reference acceleration a_r; the Model the solver rolls out in free flight.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "amppi/control/detail/validation.hpp"
+#include "amppi/control/impedance.hpp"
+#include "amppi/control/reference.hpp"
+#include "amppi/control/rigid_body.hpp"
+#include "amppi/control/types.hpp"
+
+namespace amppi {
+
+/// The augmented state x~ = [x, x_r] of eq. (14) without an object (free flight).
+struct FreeFlightState {
+  RigidBodyState body;       ///< x: the AM
+  ReferenceState reference;  ///< x_r: what the impedance controller tracks
+
+  bool all_finite() const { return body.all_finite() && reference.all_finite(); }
+};
+
+struct FreeFlightParams {
+  RigidBodyParams body;
+  /// Note: J_v is not derived from `body`; use ImpedanceParams::paper(body) for J_v = J.
+  ImpedanceParams impedance = ImpedanceParams::paper();
+  /// Controller periods per planner step: the wrench is recomputed (and held) this many times in
+  /// one step(). 15 ms / 4 = 3.75 ms, close to the paper's r_c = 250 Hz.
+  int controller_substeps = 4;
+
+  void validate() const {
+    body.validate();
+    impedance.validate();
+    if (controller_substeps < 1) {
+      detail::fail_parameter("FreeFlightParams", "controller_substeps",
+                             detail::to_text(controller_substeps), "at least 1");
+    }
+  }
+};
+
+/// Eq. (15) discretised as the real loop runs it: in each controller period h = dt / substeps
+/// the controller reads x and x_r, computes w_c by eq. (10) and holds it while the rigid body
+/// (eqs. 1-4) and the reference (eqs. 12-13, a_r held over the whole step) advance by h.
+/// An optional constant external wrench (in F_B) acts on the body; the controller does not know it.
+class FreeFlightModel {
+ public:
+  using State = FreeFlightState;
+  using Input = Vector6d;  ///< a_r = [linear in F_W; angular in the reference body frame]
+
+  explicit FreeFlightModel(const FreeFlightParams& params = {})
+      : params_((params.validate(), params)),
+        body_(params.body),
+        controller_(params.body, params.impedance) {}
+
+  /// Starts from x, exactly.
+  void reset(const State& x) {
+    state_ = x;
+    last_wrench_.setZero();
+  }
+
+  /// One planner step of length dt under a_r (eq. 15).
+  void step(const Input& a_r, double dt) {
+    const double h = dt / params_.controller_substeps;
+    state_.reference.acceleration = a_r;  // the feedforward of the coming periods
+    for (int k = 0; k < params_.controller_substeps; ++k) {
+      const Vector6d w_c = controller_.wrench(state_.body, state_.reference);
+      body_.integrate(state_.body, w_c, external_wrench_, h);
+      ReferenceIntegrator::step(state_.reference, a_r, h);
+      last_wrench_ = w_c;
+    }
+  }
+
+  const State& state() const { return state_; }
+
+  /// The command wrench of the last controller period, [force; torque] in F_B.
+  const Vector6d& last_wrench() const { return last_wrench_; }
+
+  /// A constant external wrench in F_B acting on the body from now on (a disturbance the
+  /// controller does not estimate); zero by default.
+  void set_external_wrench(const Vector6d& w_ext) { external_wrench_ = w_ext; }
+
+  const FreeFlightParams& params() const { return params_; }
+  const ImpedanceController& controller() const { return controller_; }
+  const RigidBody& body() const { return body_; }
+
+ private:
+  FreeFlightParams params_;
+  RigidBody body_;
+  ImpedanceController controller_;
+  State state_;
+  Vector6d last_wrench_ = Vector6d::Zero();
+  Vector6d external_wrench_ = Vector6d::Zero();
+};
+
+}  // namespace amppi

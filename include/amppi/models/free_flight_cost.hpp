@@ -1,0 +1,70 @@
+// FreeFlightCost: the free-flight objective of Table II, the pose cost of eq. (17) toward a goal
+// pose, with optional twist and input terms for settling; a TermCost over FreeFlightState.
+#pragma once
+
+#include <Eigen/Core>
+#include <string_view>
+
+#include "amppi/control/types.hpp"
+#include "amppi/costs/pose.hpp"
+#include "amppi/costs/term_cost.hpp"
+#include "amppi/models/free_flight.hpp"
+
+namespace amppi {
+
+/// Q_v |v|^2 + Q_omega |omega|^2 on the AM's twist (F_B): makes "at the goal" mean "at rest at
+/// the goal" within the horizon, so the plan brakes in time instead of overshooting.
+struct TwistCost {
+  static constexpr std::string_view name = "twist";
+  double linear_weight = 1.0;
+  double angular_weight = 0.5;
+  double operator()(const RigidBodyState& x) const {
+    return linear_weight * x.linear_velocity.squaredNorm() +
+           angular_weight * x.angular_velocity.squaredNorm();
+  }
+  template <class State>
+  requires requires(const State& s) {
+    { s.body } -> std::convertible_to<const RigidBodyState&>;
+  }
+  double operator()(const State& x) const { return (*this)(x.body); }
+};
+
+/// sum_i q_i a_r,i^2: a stage-only penalty on the sampled reference acceleration.
+struct ReferenceAccelerationCost {
+  static constexpr std::string_view name = "reference_acceleration";
+  Vector6d weights = Vector6d::Zero();
+  template <class State>
+  double operator()(const State& /*x*/, const Vector6d& a_r, double /*t*/) const {
+    return weights.dot(a_r.cwiseAbs2());
+  }
+};
+
+/// Terms: "pose" (eq. 17, Q_pos = 20, Q_att = 10 from Table II), "twist",
+/// "reference_acceleration" (off by default). Stage weights 1, terminal weights 0 except the pose
+/// and twist, weighted `terminal_weight` times at the end of the horizon.
+class FreeFlightCost
+    : public TermCost<FreeFlightState, PoseCost, TwistCost, ReferenceAccelerationCost> {
+ public:
+  FreeFlightCost() : FreeFlightCost(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity()) {}
+
+  FreeFlightCost(const Eigen::Vector3d& goal_position, const Eigen::Matrix3d& goal_attitude,
+                 double terminal_weight = 10.0) {
+    set_goal(goal_position, goal_attitude);
+    terminal_weights[index("pose")] = terminal_weight;
+    terminal_weights[index("twist")] = terminal_weight;
+  }
+
+  /// q* of eq. (17).
+  void set_goal(const Eigen::Vector3d& goal_position, const Eigen::Matrix3d& goal_attitude) {
+    pose().goal_position = goal_position;
+    pose().goal_attitude = goal_attitude;
+  }
+
+  PoseCost& pose() { return term<PoseCost>(); }
+  const PoseCost& pose() const { return term<PoseCost>(); }
+  TwistCost& twist() { return term<TwistCost>(); }
+  const TwistCost& twist() const { return term<TwistCost>(); }
+  ReferenceAccelerationCost& reference_acceleration() { return term<ReferenceAccelerationCost>(); }
+};
+
+}  // namespace amppi
