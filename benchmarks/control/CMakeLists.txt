@@ -1,0 +1,2 @@
+# Speed of the control layer and of MPPI on the free-flight model (issue 3's targets).
+amppi_add_benchmark(NAME control_benchmark SOURCES control_benchmark.cpp)
