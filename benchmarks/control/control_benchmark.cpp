@@ -65,8 +65,11 @@ void BM_So3Exp(benchmark::State& state) {
 }
 BENCHMARK(BM_So3Exp);
 
+/// Argument: controller substeps per planner step (4 = the paper's 250 Hz inside 15 ms).
 void BM_FreeFlightStep(benchmark::State& state) {
-  amppi::FreeFlightModel model;
+  amppi::FreeFlightParams params;
+  params.controller_substeps = static_cast<int>(state.range(0));
+  amppi::FreeFlightModel model(params);
   const amppi::FreeFlightState x0 = moving_state();
   Vector6d a;
   a << 0.2, -0.1, 0.05, 0.1, 0.0, -0.2;
@@ -81,7 +84,7 @@ void BM_FreeFlightStep(benchmark::State& state) {
   state.counters["ns_per_step"] = benchmark::Counter(
       static_cast<double>(steps), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
-BENCHMARK(BM_FreeFlightStep);
+BENCHMARK(BM_FreeFlightStep)->Arg(4)->Arg(2)->Arg(1);
 
 void BM_FreeFlightCostStage(benchmark::State& state) {
   const amppi::FreeFlightCost cost(Vector3d(2, 0, 1), amppi::so3::exp(Vector3d(0, 0, M_PI / 2)));
@@ -96,7 +99,8 @@ void BM_FreeFlightCostStage(benchmark::State& state) {
 BENCHMARK(BM_FreeFlightCostStage);
 
 /// One solver update (1 iteration of K = 1000 rollouts, N = 66); reports closed-loop
-/// sample-steps per second (K N per update, the model's 4 controller periods inside each).
+/// sample-steps per second (K N per update, the model's controller periods inside each).
+/// Arguments: threads, controller substeps.
 void BM_SolverFreeFlight(benchmark::State& state) {
   amppi::SolverConfig cfg;
   cfg.rollouts = 1000;
@@ -108,7 +112,9 @@ void BM_SolverFreeFlight(benchmark::State& state) {
   cfg.input_min = (Vector6d() << -2, -2, -2, -3, -3, -3).finished();
   cfg.input_max = -cfg.input_min;
   cfg.caching_fraction = 0.0;  // every rollout is simulated: the count below is honest
-  amppi::FreeFlightModel model;
+  amppi::FreeFlightParams params;
+  params.controller_substeps = static_cast<int>(state.range(1));
+  amppi::FreeFlightModel model(params);
   const amppi::FreeFlightState x0 = moving_state();
   model.reset(x0);
   const amppi::FreeFlightCost cost(Vector3d(2, 0, 1), amppi::so3::exp(Vector3d(0, 0, M_PI / 2)));
@@ -124,7 +130,12 @@ void BM_SolverFreeFlight(benchmark::State& state) {
   state.counters["sample_steps_per_s"] = benchmark::Counter(
       steps_per_update * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_SolverFreeFlight)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SolverFreeFlight)
+    ->Args({1, 4})
+    ->Args({2, 4})
+    ->Args({2, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -79,8 +79,8 @@ struct ImpedanceParams {
 /// to eq. (3) gives eq. (8) exactly.
 class ImpedanceController {
  public:
-  explicit ImpedanceController(const RigidBodyParams& body = {},
-                               const ImpedanceParams& params = ImpedanceParams::paper())
+  ImpedanceController(const RigidBodyParams& body = {},
+                      const ImpedanceParams& params = ImpedanceParams::paper())
       : body_(body), params_(params) {
     params_.validate();
     const Matrix6d j = ImpedanceParams::total_inertia(body);
