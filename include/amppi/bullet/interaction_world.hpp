@@ -192,6 +192,31 @@ class InteractionWorld {
     return x;
   }
 
+  /// The world as a plant driven from outside (runtime::Plant): one Bullet step of h under the
+  /// command wrench w_c ([force; torque] in F_B) from an external controller, with an external
+  /// force `ee_force` (F_W) on the hook tip, e.g. a disturbance. The reference is not touched;
+  /// the rest of state() is updated as by step() (the hook force averaged over h).
+  void step_wrench(const Vector6d& w_c, const Eigen::Vector3d& ee_force, double h) {
+    if (broken_) return;
+    Scene& s = *scene_;
+    if (!ee_force.isZero()) {
+      btRigidBody& am = s.manipulator.body();
+      const btVector3 arm = am.getWorldTransform().getBasis() *
+                            bullet_detail::to_bt(params_.geometry.end_effector());
+      am.applyForce(bullet_detail::to_bt(ee_force), arm);
+    }
+    Tally tally;
+    s.substep(w_c, h, tally);
+    s.manipulator.get_state(state_.body);
+    state_.object_angle = s.object.angle();
+    state_.object_rate = s.object.rate();
+    state_.hook_force = to_eigen(tally.hook_impulse) / h;
+    state_.hook_contact = tally.hook_contact;
+    state_.unwanted_contact = tally.unwanted_contact;
+    update_geometry();
+    if (!state_.all_finite()) break_down();
+  }
+
   /// Raw physics, for benchmarks and tests: `steps` Bullet steps of h with the wrench w
   /// ([force; torque] in F_B) on the AM, no controller and no state update. Call reset() after.
   void step_physics(const Vector6d& w, double h, int steps) {

@@ -1,0 +1,174 @@
+// Runs one interaction experiment (door or valve) through the planning-and-control runtime:
+// builds the planner and the plant from the task, logs every controller period and every plan
+// to CSV, prints progress, and hands the recorded run to the task's success criteria.
+#pragma once
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "amppi/bullet/plant.hpp"
+#include "amppi/runtime/runtime.hpp"
+#include "cli.hpp"
+#include "config.hpp"
+
+namespace amppi::examples {
+
+/// What a task (door, valve, valve with disturbances) defines.
+template <class Object, class Cost>
+struct InteractionTask {
+  using World = InteractionWorld<Object>;
+  std::string name;
+  typename World::Params world;  ///< the planner's model and the plant (the same physics)
+  InteractionState start;        ///< initial state of the plant (and of the reference)
+  std::function<Cost(runtime::Mode, double t)> cost_for_mode;
+  runtime::ModeMachine<InteractionState> modes;
+  std::function<double(double t)> object_reference;  ///< o*(t), for the log
+  std::string meta_json;  ///< geometry for the plots (NAME_meta.json)
+};
+
+/// One logged controller period.
+struct Sample {
+  double time = 0.0;
+  runtime::Mode mode = runtime::Mode::approach;
+  InteractionState state;
+  ReferenceState reference;
+  double object_reference = 0.0;
+  bool disturbed = false;
+};
+
+/// What a run recorded, for the task's criteria.
+struct RunRecord {
+  std::vector<Sample> samples;
+  std::vector<runtime::PlanRecord> plans;
+  runtime::RunSummary summary;
+  std::vector<runtime::Transition> transitions;
+};
+
+namespace detail {
+
+inline Eigen::Vector3d roll_pitch_yaw(const Eigen::Matrix3d& r) {
+  // Z-Y-X (yaw, pitch, roll) angles: R = Rz(yaw) Ry(pitch) Rx(roll).
+  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
+  return {std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0))};
+}
+
+inline const char* outcome_name(runtime::PlanOutcome o) {
+  switch (o) {
+    case runtime::PlanOutcome::released: return "released";
+    case runtime::PlanOutcome::superseded: return "superseded";
+    case runtime::PlanOutcome::late: return "late";
+  }
+  return "?";
+}
+
+inline std::string sibling(const std::string& csv, const std::string& suffix) {
+  const auto dot = csv.rfind(".csv");
+  const std::string stem = dot == std::string::npos ? csv : csv.substr(0, dot);
+  return stem + suffix;
+}
+
+}  // namespace detail
+
+/// Runs `task`; writes options.output (per controller period, every `log_every`-th), its
+/// _plans.csv and _meta.json; returns the record.
+template <class Object, class Cost>
+RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& options,
+                         const SolverConfig& solver, runtime::RuntimeConfig runtime_config,
+                         int log_every = 1) {
+  using World = InteractionWorld<Object>;
+  World model(task.world);
+  BulletPlant<Object> plant(task.world, task.start);
+  runtime::Planner<World, Cost> planner(model, task.cost_for_mode(runtime::Mode::approach, 0.0),
+                                        solver);
+  runtime::Runtime<World, Cost, BulletPlant<Object>> loop(
+      planner, plant, model.controller(), task.modes, task.cost_for_mode, runtime_config);
+
+  RunRecord record;
+  std::ofstream csv(options.output);
+  if (!csv) throw ConfigError(options.output + ": cannot write the log");
+  csv.precision(9);
+  csv << "time,mode,x,y,z,roll,pitch,yaw,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,"
+         "ee_x,ee_y,ee_z,object_angle,object_reference,hook_force,hook_contact,"
+         "unwanted_contact,disturbed,wrench_fx,wrench_fy,wrench_fz";
+  for (const auto& name : Cost::names) csv << ",cost_" << name;
+  csv << "\n";
+  std::ofstream plans_csv(detail::sibling(options.output, "_plans.csv"));
+  plans_csv.precision(9);
+  plans_csv << "sequence,start_time,ready_time,release_time,optimization_seconds,cost,outcome\n";
+
+  long tick = 0;
+  double next_progress = 0.0;
+  const Vector6d zero_input = Vector6d::Zero();
+  loop.on_tick = [&](const runtime::TickRecord<InteractionState>& r) {
+    const double o_star = task.object_reference(r.time);
+    record.samples.push_back({r.time, r.mode, r.estimate, r.reference, o_star, r.disturbed});
+    if (tick++ % log_every == 0) {
+      const Cost cost = task.cost_for_mode(r.mode, r.time);
+      const auto terms = cost.stage_terms(r.estimate, zero_input, r.time);
+      const auto& b = r.estimate.body;
+      const Eigen::Vector3d rpy = detail::roll_pitch_yaw(b.attitude);
+      const Eigen::Vector3d ref_rpy = detail::roll_pitch_yaw(r.reference.attitude);
+      csv << r.time << ',' << to_string(r.mode) << ',' << b.position.x() << ','
+          << b.position.y() << ',' << b.position.z() << ',' << rpy.x() << ',' << rpy.y() << ','
+          << rpy.z() << ',' << r.reference.position.x() << ',' << r.reference.position.y()
+          << ',' << r.reference.position.z() << ',' << ref_rpy.x() << ',' << ref_rpy.y() << ','
+          << ref_rpy.z() << ',' << r.estimate.end_effector.x() << ','
+          << r.estimate.end_effector.y() << ',' << r.estimate.end_effector.z() << ','
+          << r.estimate.object_angle << ',' << o_star << ',' << r.estimate.hook_force.norm()
+          << ',' << r.estimate.hook_contact << ',' << r.estimate.unwanted_contact << ','
+          << r.disturbed << ',' << r.wrench[0] << ',' << r.wrench[1] << ',' << r.wrench[2];
+      for (double v : terms) csv << ',' << v;
+      csv << '\n';
+    }
+    if (!options.quiet && r.time >= next_progress) {
+      std::printf("  t = %6.2f s  %-11s  angle %7.3f rad (ref %7.3f)  hook %s  plans %4zu\n",
+                  r.time, std::string(to_string(r.mode)).c_str(), r.estimate.object_angle, o_star,
+                  r.estimate.hook_contact ? "in contact" : "free      ", record.plans.size());
+      std::fflush(stdout);
+      next_progress += 2.0;
+    }
+  };
+  loop.on_plan = [&](const runtime::PlanRecord& p) {
+    record.plans.push_back(p);
+    plans_csv << p.sequence << ',' << p.start_time << ',' << p.ready_time << ','
+              << p.release_time << ',' << p.optimization_seconds << ',' << p.cost << ','
+              << detail::outcome_name(p.outcome) << '\n';
+  };
+
+  record.summary = options.realtime ? loop.run_realtime() : loop.simulate();
+  record.transitions = task.modes.transitions();
+  std::ofstream(detail::sibling(options.output, "_meta.json")) << task.meta_json << "\n";
+  std::printf("%s: %.1f s %s, %d plans (%d released, %d superseded, %d late), log %s\n",
+              task.name.c_str(), record.summary.end_time,
+              options.realtime ? "in real time" : "simulated", record.summary.plans,
+              record.summary.released, record.summary.superseded, record.summary.late,
+              options.output.c_str());
+  return record;
+}
+
+/// Median and 95th percentile of optimization times and of release intervals, printed.
+inline void print_timing(const RunRecord& r) {
+  auto quantile = [](std::vector<double> v, double q) {
+    if (v.empty()) return std::nan("");
+    std::sort(v.begin(), v.end());
+    return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+  };
+  std::vector<double> gaps;
+  for (std::size_t i = 1; i < r.summary.release_times.size(); ++i) {
+    gaps.push_back(r.summary.release_times[i] - r.summary.release_times[i - 1]);
+  }
+  std::printf("  optimization time: median %.4f s, 95%% %.4f s, max %.4f s\n",
+              quantile(r.summary.optimization_seconds, 0.5),
+              quantile(r.summary.optimization_seconds, 0.95),
+              quantile(r.summary.optimization_seconds, 1.0));
+  std::printf("  time between releases: median %.3f s, max %.3f s (%zu releases)\n",
+              quantile(gaps, 0.5), quantile(gaps, 1.0), r.summary.release_times.size());
+}
+
+}  // namespace amppi::examples

@@ -1,0 +1,167 @@
+// The paper's door experiment (section V-A, Figs. 5-6): approach a pose in front of the handle,
+// 20 s of interaction pulling the door to o_d* = 90 deg, retreat clear of the door.
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <sstream>
+
+#include "amppi/bullet/door.hpp"
+#include "amppi/costs/interaction.hpp"
+#include "cli.hpp"
+#include "config.hpp"
+#include "experiment.hpp"
+#include "settings.hpp"
+
+using namespace amppi;
+using namespace amppi::examples;
+using runtime::Mode;
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+struct DoorScenario {
+  InteractionTask<bullet_detail::DoorBody, DoorCost> task;
+  double interaction_duration = 20.0;
+  double target_angle = 85.0 * kDeg;
+  double clear_distance = 0.15;
+};
+
+DoorScenario make_scenario(Config& c) {
+  DoorScenario s;
+  auto& w = s.task.world;
+  w.object.hinge_position = c.get_vector3("door.hinge_position", w.object.hinge_position);
+  w.object.heading = c.get<double>("door.heading", w.object.heading);
+  w.object.hinge_friction = c.get<double>("door.hinge_friction", w.object.hinge_friction, non_negative());
+  w.object.hinge_damping = c.get<double>("door.hinge_damping", w.object.hinge_damping, non_negative());
+  w.object.mass = c.get<double>("door.mass", w.object.mass, positive());
+  w.physics.contact_friction =
+      c.get<double>("physics.contact_friction", w.physics.contact_friction, non_negative());
+  w.physics.physics_substeps = c.get<int>("physics.substeps", w.physics.physics_substeps, at_least(1));
+  c.validated("door", [&] { w.validate(); });
+
+  const double start_distance = c.get<double>("task.start_distance", 0.9, positive());
+  const double approach_distance = c.get<double>("task.approach_distance", 0.08, positive());
+  const double retreat_distance = c.get<double>("task.retreat_distance", 0.8, positive());
+  s.interaction_duration = c.get<double>("task.interaction_duration", 20.0, positive());
+  const double o_star = c.get<double>("task.reference_deg", 90.0, between(0.0, 90.0)) * kDeg;
+  s.target_angle = c.get<double>("task.success_deg", 85.0, between(0.0, 90.0)) * kDeg;
+  const double approach_max = c.get<double>("task.approach_max_time", 8.0, positive());
+  const double retreat_max = c.get<double>("task.retreat_max_time", 8.0, positive());
+
+  // Weights (Table II); approach and retreat use the free-flight column.
+  const double q_pos = c.get<double>("weights.free_flight.Q_pos", 20.0, non_negative());
+  const double q_att = c.get<double>("weights.free_flight.Q_att", 10.0, non_negative());
+  const double terminal = c.get<double>("weights.free_flight.terminal", 10.0, non_negative());
+  DoorCost interaction;
+  auto& pose = interaction.term<PoseCost>();
+  pose.position_weight = c.get<double>("weights.door.Q_pos", 0.0, non_negative());
+  pose.attitude_weight = c.get<double>("weights.door.Q_att", 0.0, non_negative());
+  auto& object = interaction.term<ObjectCost>();
+  object.weight = c.get<double>("weights.door.Q_o", 150.0, non_negative());
+  object.reference = o_star;
+  auto& distance = interaction.term<DistanceCost>();
+  distance.weight = c.get<double>("weights.door.Q_d", 100.0, non_negative());
+  distance.threshold = c.get<double>("weights.door.d_min", 0.03, non_negative());
+  interaction.term<ForceCost>().weight = c.get<double>("weights.door.Q_f", 1.0, non_negative());
+  interaction.term<OrthogonalityCost>().weight =
+      c.get<double>("weights.door.Q_or", 100.0, non_negative());
+
+  DoorWorld probe(w);
+  const InteractionState start = probe.hover_state(start_distance);
+  const InteractionState approach = probe.hover_state(approach_distance);
+  InteractionState retreat = probe.hover_state(retreat_distance);
+  s.task.name = "door";
+  s.task.start = start;
+
+  const auto free_flight = [=](const InteractionState& goal) {
+    DoorCost cost = interaction;
+    for (auto& wgt : cost.stage_weights) wgt = 0.0;
+    cost.set_weight("pose", 1.0, terminal);
+    cost.set_weight("floor", 1.0);
+    cost.set_weight("contact", 1.0);
+    cost.term<PoseCost>().position_weight = q_pos;
+    cost.term<PoseCost>().attitude_weight = q_att;
+    cost.term<PoseCost>().goal_position = goal.body.position;
+    cost.term<PoseCost>().goal_attitude = goal.body.attitude;
+    return cost;
+  };
+  const DoorCost approach_cost = free_flight(approach);
+  const DoorCost retreat_cost = free_flight(retreat);
+  s.task.cost_for_mode = [=](Mode m, double) {
+    return m == Mode::interaction ? interaction : m == Mode::approach ? approach_cost : retreat_cost;
+  };
+
+  using Rule = runtime::ModeRule<InteractionState>;
+  const auto near = [](const InteractionState& goal, double tolerance) {
+    return [goal, tolerance](const InteractionState& x, double) {
+      return (x.body.position - goal.body.position).norm() < tolerance;
+    };
+  };
+  Rule approach_rule{.min_time = 1.0, .max_time = approach_max, .hold_time = 0.3,
+                     .criterion = near(approach, 0.04)};
+  Rule interaction_rule;
+  interaction_rule.max_time = s.interaction_duration;
+  Rule retreat_rule{.min_time = 1.0, .max_time = retreat_max, .hold_time = 0.3,
+                    .criterion = near(retreat, 0.1)};
+  s.task.modes = runtime::ModeMachine<InteractionState>(approach_rule, interaction_rule, retreat_rule);
+  s.task.object_reference = [o_star](double) { return o_star; };
+
+  std::ostringstream meta;
+  meta << "{\"object\": \"door\", \"hinge\": [" << w.object.hinge_position.x() << ", "
+       << w.object.hinge_position.y() << ", " << w.object.hinge_position.z()
+       << "], \"width\": " << w.object.width << ", \"closed_yaw\": " << w.object.heading
+       << ", \"opening_sign\": 1}";
+  s.task.meta_json = meta.str();
+  s.clear_distance = c.get<double>("task.clear_distance", 0.15, positive());
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return guarded_main(argv[0], [&] {
+    const Options options = parse_options(
+        argc, argv, "the paper's door experiment (approach, pull open to 90 deg, retreat)", "door");
+    Config config = load_config(options);
+    DoorScenario s = make_scenario(config);
+    const SolverConfig solver = read_solver(config, 2.0, 3.0);
+    runtime::RuntimeConfig rt = read_runtime(config);
+    // Approach + interaction + retreat, each at most its timeout.
+    rt.duration = config.get<double>("task.duration", 40.0, positive());
+    const int log_every = config.get<int>("log.every", 1, at_least(1));
+    config.reject_unknown_keys();
+
+    std::printf("door: K = %d rollouts x %d iterations x %d steps of %.3f s, %d threads, %s clock\n",
+                solver.rollouts, solver.iterations, solver.steps, solver.dt, solver.threads,
+                options.realtime ? "real-time" : "simulated");
+    const RunRecord run = run_experiment(s.task, options, solver, rt, log_every);
+    print_timing(run);
+
+    // Criteria: the door at >= 85 deg when the interaction ends; only the hook touched it; the
+    // AM ends clear of the door.
+    const double end_interaction = s.task.modes.entered(Mode::retreat);
+    double angle_at_end = std::nan("");
+    bool unwanted = false;
+    for (const auto& x : run.samples) {
+      if (x.state.unwanted_contact) unwanted = true;
+      if (!std::isnan(end_interaction) && x.time <= end_interaction) angle_at_end = x.state.object_angle;
+    }
+    const InteractionState& last = run.samples.back().state;
+    const double ee_to_handle = (last.end_effector - last.object_point).norm();
+    const bool clear = !last.hook_contact && !last.unwanted_contact && ee_to_handle > s.clear_distance;
+    std::vector<Criterion> criteria;
+    char text[160];
+    std::snprintf(text, sizeof text, "%.1f deg at the end of interaction (t = %.2f s)",
+                  angle_at_end / kDeg, end_interaction);
+    criteria.push_back({"door opened to >= " + std::to_string(static_cast<int>(std::lround(s.target_angle / kDeg))) + " deg",
+                        !std::isnan(angle_at_end) && angle_at_end >= s.target_angle, text});
+    criteria.push_back({"only the hook touched the door", !unwanted,
+                        unwanted ? "the platform or rod touched the door (or the AM the floor)"
+                                 : "no unwanted contact"});
+    std::snprintf(text, sizeof text, "hook %.2f m from the handle at t = %.2f s, %s", ee_to_handle,
+                  run.samples.back().time, last.hook_contact ? "in contact" : "no contact");
+    criteria.push_back({"AM ends clear of the door", clear, text});
+    return report("door", criteria);
+  });
+}
