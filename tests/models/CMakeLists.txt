@@ -1,2 +1,5 @@
 # Tests of the analytic closed-loop models (include/amppi/models).
-amppi_add_test(NAME models_free_flight_test SOURCES free_flight_test.cpp TIMEOUT 300)
+amppi_add_test(NAME models_free_flight_test SOURCES free_flight_test.cpp TIMEOUT 60)
+# MPPI in closed loop: ~0.5 s in Release, minutes in an unoptimised Debug build (label: mppi).
+amppi_add_test(NAME models_free_flight_mppi_test SOURCES free_flight_mppi_test.cpp TIMEOUT 900
+               LABELS mppi)

@@ -156,7 +156,7 @@ inline Eigen::Matrix3d step(const Eigen::Matrix3d& r, const Eigen::Vector3d& ome
 
 /// Geodesic angle between two attitudes, |Log(R_a^T R_b)| in [0, pi].
 inline double angle_between(const Eigen::Matrix3d& r_a, const Eigen::Matrix3d& r_b) {
-  const Eigen::Matrix3d d = r_a.transpose() * r_b;
+  const Eigen::Matrix3d d = amppi::detail::transpose_mul(r_a, r_b);
   return std::atan2(vee(d).norm(), 0.5 * (d.trace() - 1.0));
 }
 
