@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -26,9 +27,10 @@ struct InteractionTask {
   std::string name;
   typename World::Params world;  ///< the planner's model and the plant (the same physics)
   InteractionState start;        ///< initial state of the plant (and of the reference)
-  std::function<Cost(runtime::Mode, double t)> cost_for_mode;
+  /// The planner's cost per mode; it sets *object_reference to the o* it uses (for the log).
+  std::function<Cost(runtime::Mode, double t, const InteractionState&)> cost_for_mode;
   runtime::ModeMachine<InteractionState> modes;
-  std::function<double(double t)> object_reference;  ///< o*(t), for the log
+  std::shared_ptr<double> object_reference = std::make_shared<double>(0.0);
   std::string meta_json;  ///< geometry for the plots (NAME_meta.json)
 };
 
@@ -84,10 +86,17 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& opt
   using World = InteractionWorld<Object>;
   World model(task.world);
   BulletPlant<Object> plant(task.world, task.start);
-  runtime::Planner<World, Cost> planner(model, task.cost_for_mode(runtime::Mode::approach, 0.0),
-                                        solver);
+  // The cost of the current period, kept for the log (the task's function may be stateful,
+  // so it is called once per period, by the runtime).
+  Cost current_cost = task.cost_for_mode(runtime::Mode::approach, 0.0, task.start);
+  runtime::Planner<World, Cost> planner(model, current_cost, solver);
   runtime::Runtime<World, Cost, BulletPlant<Object>> loop(
-      planner, plant, model.controller(), task.modes, task.cost_for_mode, runtime_config);
+      planner, plant, model.controller(), task.modes,
+      [&](runtime::Mode m, double t, const InteractionState& x) {
+        current_cost = task.cost_for_mode(m, t, x);
+        return current_cost;
+      },
+      runtime_config);
 
   RunRecord record;
   std::ofstream csv(options.output);
@@ -106,11 +115,10 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& opt
   double next_progress = 0.0;
   const Vector6d zero_input = Vector6d::Zero();
   loop.on_tick = [&](const runtime::TickRecord<InteractionState>& r) {
-    const double o_star = task.object_reference(r.time);
+    const double o_star = *task.object_reference;
     record.samples.push_back({r.time, r.mode, r.estimate, r.reference, o_star, r.disturbed});
     if (tick++ % log_every == 0) {
-      const Cost cost = task.cost_for_mode(r.mode, r.time);
-      const auto terms = cost.stage_terms(r.estimate, zero_input, r.time);
+      const auto terms = current_cost.stage_terms(r.estimate, zero_input, r.time);
       const auto& b = r.estimate.body;
       const Eigen::Vector3d rpy = detail::roll_pitch_yaw(b.attitude);
       const Eigen::Vector3d ref_rpy = detail::roll_pitch_yaw(r.reference.attitude);

@@ -88,7 +88,8 @@ DoorScenario make_scenario(Config& c) {
   };
   const DoorCost approach_cost = free_flight(approach);
   const DoorCost retreat_cost = free_flight(retreat);
-  s.task.cost_for_mode = [=](Mode m, double) {
+  *s.task.object_reference = o_star;
+  s.task.cost_for_mode = [=](Mode m, double, const InteractionState&) {
     return m == Mode::interaction ? interaction : m == Mode::approach ? approach_cost : retreat_cost;
   };
 
@@ -105,7 +106,6 @@ DoorScenario make_scenario(Config& c) {
   Rule retreat_rule{.min_time = 1.0, .max_time = retreat_max, .hold_time = 0.3,
                     .criterion = near(retreat, 0.1)};
   s.task.modes = runtime::ModeMachine<InteractionState>(approach_rule, interaction_rule, retreat_rule);
-  s.task.object_reference = [o_star](double) { return o_star; };
 
   std::ostringstream meta;
   meta << "{\"object\": \"door\", \"hinge\": [" << w.object.hinge_position.x() << ", "

@@ -35,7 +35,7 @@ struct Fixture {
   Planner<FreeFlightModel, FreeFlightCost> planner{model, FreeFlightCost{}, planner_config()};
   Eigen::Vector3d goal{1.0, 0.0, 0.0};
   ModeMachine<FreeFlightState> modes;
-  FlightRuntime::CostForMode cost_for_mode = [this](Mode m, double) {
+  FlightRuntime::CostForMode cost_for_mode = [this](Mode m, double, const FreeFlightState&) {
     return FreeFlightCost(m == Mode::retreat ? Eigen::Vector3d::Zero() : goal,
                           Eigen::Matrix3d::Identity());
   };

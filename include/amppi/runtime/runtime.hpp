@@ -148,7 +148,8 @@ struct RunSummary {
 /// The cascade of Fig. 2 over a planner model M (whose state holds x_r), a cost C, and a plant
 /// P. Per controller period: the state estimate (the plant's, with optional noise) gets the
 /// current reference x_r(t) sampled from the released trajectory; the mode machine may switch
-/// the cost; eq. (10) gives w_c, held over the period. The planner starts an update whenever it
+/// mode and the planner gets the cost for it (cost scheduling, section IV-E); eq. (10) gives
+/// w_c, held over the period. The planner starts an update whenever it
 /// is free, on its dt grid, from the newest estimate, holding the inputs until the release its
 /// result is meant for (the first release at least latency_margin times the expected latency
 /// ahead). A plan ready by its release is handed to the controller then; a plan ready too late
@@ -158,7 +159,10 @@ template <ReferenceModel M, class C, Plant<typename M::State> P>
 class Runtime {
  public:
   using State = typename M::State;
-  using CostForMode = std::function<C(Mode mode, double t)>;
+  /// The cost for the planner in `mode` at time t, given the estimate: references that move
+  /// (a valve's advancing o*) or switch on the state (alternating o* once reached) live here.
+  /// Called in every controller period, after the mode machine.
+  using CostForMode = std::function<C(Mode mode, double t, const State& estimate)>;
 
   std::function<void(const TickRecord<State>&)> on_tick;
   std::function<void(const PlanRecord&)> on_plan;
@@ -306,7 +310,7 @@ class Runtime {
     estimate_ = plant_.estimate();
     estimate_.reference = hold;
     latest_estimate_ = estimate_;
-    planner_.set_cost(cost_for_mode_(modes_.mode(), 0.0));
+    planner_.set_cost(cost_for_mode_(modes_.mode(), 0.0, estimate_));
   }
 
   /// The reference x_r(t): the waiting plans are not released yet, so the executing one.
@@ -336,9 +340,8 @@ class Runtime {
   bool control_period(double t) {
     last_time_ = t;
     estimate_ = measured_state(t);
-    if (modes_.update(estimate_, t)) {
-      planner_.set_cost(cost_for_mode_(modes_.mode(), t));
-    }
+    modes_.update(estimate_, t);
+    planner_.set_cost(cost_for_mode_(modes_.mode(), t, estimate_));
     wrench_ = controller_.wrench(estimate_.body, estimate_.reference);
     if (on_tick) {
       on_tick(TickRecord<State>{t, modes_.mode(), estimate_, estimate_.reference, wrench_,

@@ -1,0 +1,110 @@
+// The valve scenario shared by the valve and valve_disturbance examples (section V-B): the
+// world, the Table II valve weights, approach and retreat poses, the mode rules; the reference
+// o*(t, x) is the example's.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <sstream>
+
+#include "amppi/bullet/valve.hpp"
+#include "amppi/costs/interaction.hpp"
+#include "config.hpp"
+#include "experiment.hpp"
+
+namespace amppi::examples {
+
+using ValveTask = InteractionTask<bullet_detail::ValveBody, ValveCost>;
+
+/// o* in interaction mode: called once per controller period with the time since the
+/// interaction began and the estimate.
+using ValveReference = std::function<double(double t_interaction, const InteractionState& x)>;
+
+/// Builds the valve task from `c`; `interaction` is the interaction mode's rule (its end).
+inline ValveTask make_valve_task(Config& c, const std::string& name, ValveReference reference,
+                                 runtime::ModeRule<InteractionState> interaction) {
+  ValveTask task;
+  task.name = name;
+  auto& w = task.world;
+  w.object.centre = c.get_vector3("valve.centre", w.object.centre);
+  w.object.heading = c.get<double>("valve.heading", w.object.heading);
+  w.object.friction = c.get<double>("valve.friction", w.object.friction, non_negative());
+  w.object.damping = c.get<double>("valve.damping", w.object.damping, non_negative());
+  w.physics.contact_friction =
+      c.get<double>("physics.contact_friction", w.physics.contact_friction, non_negative());
+  w.physics.physics_substeps = c.get<int>("physics.substeps", w.physics.physics_substeps, at_least(1));
+  c.validated("valve", [&] { w.validate(); });
+
+  const double start_distance = c.get<double>("task.start_distance", 0.6, positive());
+  const double approach_distance = c.get<double>("task.approach_distance", 0.0, Range{-0.2, 1.0});
+  const double retreat_distance = c.get<double>("task.retreat_distance", 0.6, positive());
+  const double approach_max = c.get<double>("task.approach_max_time", 8.0, positive());
+  const double retreat_max = c.get<double>("task.retreat_max_time", 6.0, positive());
+  const double q_pos = c.get<double>("weights.free_flight.Q_pos", 20.0, non_negative());
+  const double q_att = c.get<double>("weights.free_flight.Q_att", 10.0, non_negative());
+  const double terminal = c.get<double>("weights.free_flight.terminal", 10.0, non_negative());
+
+  ValveCost interaction_cost;
+  auto& pose = interaction_cost.term<PoseCost>();
+  pose.position_weight = c.get<double>("weights.valve.Q_pos", 0.0, non_negative());
+  pose.attitude_weight = c.get<double>("weights.valve.Q_att", 10.0, non_negative());
+  interaction_cost.term<ObjectCost>().weight = c.get<double>("weights.valve.Q_o", 1.0, non_negative());
+  auto& distance = interaction_cost.term<DistanceCost>();
+  distance.weight = c.get<double>("weights.valve.Q_d", 100.0, non_negative());
+  distance.threshold = c.get<double>("weights.valve.d_min", 0.08, non_negative());
+  interaction_cost.term<ForceCost>().weight = c.get<double>("weights.valve.Q_f", 1.0, non_negative());
+
+  ValveWorld probe(w);
+  task.start = probe.hover_state(start_distance);
+  const InteractionState approach = probe.hover_state(approach_distance);
+  InteractionState retreat = probe.hover_state(retreat_distance);
+  retreat.body.position.z() += 0.2;
+  pose.goal_position = approach.body.position;
+  pose.goal_attitude = approach.body.attitude;  // level: Q_att keeps the AM upright
+
+  const auto free_flight = [=](const InteractionState& goal) {
+    ValveCost cost = interaction_cost;
+    for (auto& wgt : cost.stage_weights) wgt = 0.0;
+    cost.set_weight("pose", 1.0, terminal);
+    cost.set_weight("floor", 1.0);
+    cost.set_weight("contact", 1.0);
+    cost.term<PoseCost>().position_weight = q_pos;
+    cost.term<PoseCost>().attitude_weight = q_att;
+    cost.term<PoseCost>().goal_position = goal.body.position;
+    cost.term<PoseCost>().goal_attitude = goal.body.attitude;
+    return cost;
+  };
+  const ValveCost approach_cost = free_flight(approach);
+  const ValveCost retreat_cost = free_flight(retreat);
+  auto o_star = task.object_reference;
+  auto interaction_start = std::make_shared<double>(std::nan(""));
+  task.cost_for_mode = [=](runtime::Mode m, double t, const InteractionState& x) {
+    if (m != runtime::Mode::interaction) return m == runtime::Mode::approach ? approach_cost : retreat_cost;
+    if (std::isnan(*interaction_start)) *interaction_start = t;
+    *o_star = reference(t - *interaction_start, x);
+    ValveCost cost = interaction_cost;
+    cost.term<ObjectCost>().reference = *o_star;
+    return cost;
+  };
+
+  using Rule = runtime::ModeRule<InteractionState>;
+  const auto near = [](const InteractionState& goal, double tolerance) {
+    return [goal, tolerance](const InteractionState& x, double) {
+      return (x.body.position - goal.body.position).norm() < tolerance;
+    };
+  };
+  Rule approach_rule{.min_time = 1.0, .max_time = approach_max, .hold_time = 0.3,
+                     .criterion = near(approach, 0.04)};
+  Rule retreat_rule{.min_time = 1.0, .max_time = retreat_max, .hold_time = 0.3,
+                    .criterion = near(retreat, 0.1)};
+  task.modes = runtime::ModeMachine<InteractionState>(approach_rule, std::move(interaction),
+                                                      retreat_rule);
+  std::ostringstream meta;
+  meta << "{\"object\": \"valve\", \"centre\": [" << w.object.centre.x() << ", "
+       << w.object.centre.y() << ", " << w.object.centre.z()
+       << "], \"radius\": " << w.object.rim_radius << "}";
+  task.meta_json = meta.str();
+  return task;
+}
+
+}  // namespace amppi::examples
