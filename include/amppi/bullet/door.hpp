@@ -145,7 +145,7 @@ class DoorBody {
 
   void set_state(double angle, double rate) { joint_->set_state(angle, rate); }
   void before_substep(double h) { joint_->before_substep(h); }
-  SelfIntegrated& integrator() { return *joint_; }
+  ObjectJoint& integrator() { return *joint_; }
   double angle() const { return joint_->angle(); }
   double rate() const { return joint_->rate(); }
 

@@ -153,14 +153,19 @@ inline void near_callback(btBroadphasePair& pair, btCollisionDispatcher& dispatc
   }
 }
 
-/// A body that integrates its own pose (the door and the valve, which only turn about their
-/// axis: their angle is advanced directly, which is exact and needs no unwrapping).
-class SelfIntegrated {
+/// The object's joint, which the world consults before solving and lets integrate the object
+/// (the door and the valve only turn about their axis: the angle is advanced directly, which is
+/// exact and needs no unwrapping).
+class ObjectJoint {
  public:
+  /// Before the solver: whether the object touches the AM this substep; returns how many
+  /// constraint rows the joint will give the solver (0 lets the world skip the solver).
+  virtual int prepare_rows(bool in_contact) = 0;
+  /// After the solver: advance the object's pose (and what the solver did not do) over h.
   virtual void integrate(btScalar h) = 0;
 
  protected:
-  ~SelfIntegrated() = default;
+  ~ObjectJoint() = default;
 };
 
 /// btDiscreteDynamicsWorld's machinery driven one substep at a time by single_step(), which
@@ -170,7 +175,8 @@ class SelfIntegrated {
 /// off, and body damping, which is zero), no island or sleeping bookkeeping (bodies never sleep;
 /// the world is one island). The non-empty manifolds go to the solver in a canonical order: by
 /// the two bodies, then by the compound child indices of their first point (each child pair
-/// owns its manifold).
+/// owns its manifold). With no contact and no joint row (free flight) there is nothing to solve:
+/// the bodies' velocities take the step's forces as the solver would give them, without it.
 class SteppedWorld final : public btDiscreteDynamicsWorld {
  public:
   SteppedWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase,
@@ -182,10 +188,10 @@ class SteppedWorld final : public btDiscreteDynamicsWorld {
 
   /// The two dynamic bodies, in a fixed order, set once after adding them: the manipulator
   /// (integrated by Bullet) and the object (which integrates itself).
-  void set_dynamic_bodies(btRigidBody* manipulator, btRigidBody* object,
-                          SelfIntegrated* object_integrator) {
+  void set_dynamic_bodies(btRigidBody* manipulator, btRigidBody* object, ObjectJoint* joint) {
     manipulator_ = manipulator;
-    object_integrator_ = object_integrator;
+    object_ = object;
+    joint_ = joint;
     bodies_.resize(0);
     bodies_.push_back(manipulator);
     bodies_.push_back(object);
@@ -201,7 +207,7 @@ class SteppedWorld final : public btDiscreteDynamicsWorld {
     getSolverInfo().m_timeStep = h;
     solveConstraints(getSolverInfo());
     integrateTransformsInternal(&manipulator_, 1, h);
-    object_integrator_->integrate(h);
+    joint_->integrate(h);
   }
 
   /// The manifolds the last substep solved, with the impulses the solver applied.
@@ -223,9 +229,18 @@ class SteppedWorld final : public btDiscreteDynamicsWorld {
   void solveConstraints(btContactSolverInfo& info) override {
     btDispatcher* dispatcher = getDispatcher();
     manifolds_.resize(0);
+    bool object_touched = false;
     for (int i = 0; i < dispatcher->getNumManifolds(); ++i) {
       btPersistentManifold* m = dispatcher->getManifoldByIndexInternal(i);
-      if (m->getNumContacts() > 0) manifolds_.push_back(m);
+      if (m->getNumContacts() == 0) continue;
+      manifolds_.push_back(m);
+      object_touched = object_touched || m->getBody0() == object_ || m->getBody1() == object_;
+    }
+    const int rows = joint_->prepare_rows(object_touched);
+    if (manifolds_.size() == 0 && rows == 0) {
+      apply_forces(*manipulator_, info.m_timeStep);
+      apply_forces(*object_, info.m_timeStep);
+      return;
     }
     btPersistentManifold** begin = manifolds_.size() ? &manifolds_[0] : nullptr;
     std::sort(begin, begin + manifolds_.size(), [](const btPersistentManifold* a,
@@ -241,6 +256,19 @@ class SteppedWorld final : public btDiscreteDynamicsWorld {
   }
 
  private:
+  /// What btSequentialImpulseConstraintSolver does to a body with no constraint: the external
+  /// force and torque impulses (and the implicit gyroscopic term if the body has it), through
+  /// the body's linear and angular factors.
+  static void apply_forces(btRigidBody& body, btScalar h) {
+    btVector3 torque_impulse = body.getTotalTorque() * body.getInvInertiaTensorWorld() * h;
+    if (body.getFlags() & BT_ENABLE_GYROSCOPIC_FORCE_IMPLICIT_BODY) {
+      torque_impulse += body.computeGyroscopicImpulseImplicit_Body(h);
+    }
+    body.setLinearVelocity(body.getLinearVelocity() +
+                           body.getTotalForce() * body.getInvMass() * h * body.getLinearFactor());
+    body.setAngularVelocity(body.getAngularVelocity() + torque_impulse * body.getAngularFactor());
+  }
+
   static std::tuple<int, int, int, int, int, int> key(const btPersistentManifold& m) {
     const btManifoldPoint& p = m.getContactPoint(0);
     return {m.getBody0()->getUserIndex(), m.getBody1()->getUserIndex(), p.m_index0, p.m_index1,
@@ -248,7 +276,8 @@ class SteppedWorld final : public btDiscreteDynamicsWorld {
   }
 
   btRigidBody* manipulator_ = nullptr;
-  SelfIntegrated* object_integrator_ = nullptr;
+  btRigidBody* object_ = nullptr;
+  ObjectJoint* joint_ = nullptr;
   btAlignedObjectArray<btCollisionObject*> bodies_;
   btAlignedObjectArray<btPersistentManifold*> manifolds_;
 };

@@ -39,10 +39,11 @@ inline Eigen::Matrix3d heading_rotation(double heading) {
 }
 
 /// The joint rows about z_W between a turning body and a static anchor: Coulomb friction (one
-/// row, target rate 0, impulse bounded by friction * h) and, where a limit can be reached within
-/// the step, one unilateral row per limit. A limit row lets the body reach the limit exactly at
-/// the end of the step (a speculative limit: no overshoot, no bounce) and pushes back with
-/// Baumgarte factor erp when it is past it.
+/// row, target rate 0, impulse bounded by friction * h) while the body is in contact (alone, the
+/// joint applies friction itself: the same clamp, without a solver), and, where a limit can be
+/// reached within the step, one unilateral row per limit. A limit row lets the body reach the
+/// limit exactly at the end of the step (a speculative limit: no overshoot, no bounce) and
+/// pushes back with Baumgarte factor erp when it is past it.
 class AxisRows final : public btTypedConstraint {
  public:
   AxisRows(btRigidBody& body, btRigidBody& anchor, double friction, double lower, double upper)
@@ -51,18 +52,28 @@ class AxisRows final : public btTypedConstraint {
         lower_(lower),
         upper_(upper) {}
 
-  /// What the coming step starts from: joint angle, rate and step length.
-  void prepare(double angle, double rate, double h) {
+  /// What the coming step starts from: joint angle, rate and step length, and whether the body
+  /// is in contact. Returns the number of rows.
+  int prepare(double angle, double rate, double h, bool in_contact) {
     angle_ = angle;
-    rate_ = rate;
     h_ = h;
+    friction_row_ = friction_ > 0.0 && in_contact;
+    if (in_contact) {
+      // A contact can push it anywhere within the step: a limit row wherever one is in reach.
+      const double reach = std::abs(rate) * h + 1e-3;
+      lower_row_ = angle - lower_ < reach;
+      upper_row_ = upper_ - angle < reach;
+    } else {
+      // Alone it only coasts (damping and friction slow it): a row where it would pass a limit.
+      const double next = angle + rate * h;
+      lower_row_ = next < lower_;
+      upper_row_ = next > upper_;
+    }
+    return int(friction_row_) + int(lower_row_) + int(upper_row_);
   }
+  bool friction_row() const { return friction_row_; }
 
   void getInfo1(btConstraintInfo1* info) override {
-    const double reach = std::abs(rate_) * h_ + 1e-3;
-    friction_row_ = friction_ > 0.0;
-    lower_row_ = angle_ - lower_ < reach;
-    upper_row_ = upper_ - angle_ < reach;
     info->m_numConstraintRows = int(friction_row_) + int(lower_row_) + int(upper_row_);
     info->nub = 0;
   }
@@ -99,14 +110,14 @@ class AxisRows final : public btTypedConstraint {
 
  private:
   double friction_, lower_, upper_;
-  double angle_ = 0.0, rate_ = 0.0, h_ = 0.0;
+  double angle_ = 0.0, h_ = 0.0;
   bool friction_row_ = false, lower_row_ = false, upper_row_ = false;
 };
 
 /// Turns `body` into a body that can only turn about the vertical axis through `origin`, with
 /// moment of inertia `axis_inertia` about it. The body's frame has the axes of R_z(heading) at
 /// joint angle 0 and its origin at `origin`; its shapes are placed in that frame.
-class RevoluteJoint final : public SelfIntegrated {
+class RevoluteJoint final : public ObjectJoint {
  public:
   /// A mass large enough that its inverse vanishes in Bullet's contact denominators (which use
   /// 1/m without the linear factor); it has no other effect, since the body feels no force.
@@ -119,6 +130,8 @@ class RevoluteJoint final : public SelfIntegrated {
       : body_(body),
         origin_(origin),
         frame_(heading_rotation(heading)),
+        friction_(friction),
+        inverse_inertia_(1.0 / axis_inertia),
         damping_(damping),
         anchor_(btRigidBody::btRigidBodyConstructionInfo(0.0, nullptr, nullptr)),
         rows_(body, anchor_, friction, lower, upper) {
@@ -161,16 +174,27 @@ class RevoluteJoint final : public SelfIntegrated {
   double angle() const { return angle_; }
   double rate() const { return body_.getAngularVelocity().z(); }
 
-  /// Before a step of h: the friction and limit rows' inputs and the damping torque.
+  /// Before a step of h: the damping torque from the current rate.
   void before_substep(double h) {
-    const double w = rate();
-    rows_.prepare(angle_, w, h);
-    if (damping_ > 0.0) body_.applyTorque(btVector3(0.0, 0.0, -damping_ * w));
+    h_ = h;
+    rate_before_ = rate();
+    if (damping_ > 0.0) body_.applyTorque(btVector3(0.0, 0.0, -damping_ * rate_before_));
   }
 
-  /// The turn over a step of h at the rate the solver left: exact for a fixed axis. (The world
+  int prepare_rows(bool in_contact) override {
+    return rows_.prepare(angle_, rate_before_, h_, in_contact);
+  }
+
+  /// Friction if the solver did not apply it (the body touched nothing: the row's clamp, done
+  /// here), then the turn over h at the resulting rate, exact for a fixed axis. (The world
   /// inertia needs no update: the inertia is isotropic.)
   void integrate(btScalar h) override {
+    if (friction_ > 0.0 && !rows_.friction_row()) {
+      const double w = rate();
+      const double stop = friction_ * h * inverse_inertia_;
+      const double after = std::abs(w) <= stop ? 0.0 : w - std::copysign(stop, w);
+      body_.setAngularVelocity(btVector3(0.0, 0.0, after));
+    }
     angle_ += rate() * h;
     body_.setWorldTransform(pose_at(angle_));
   }
@@ -184,7 +208,11 @@ class RevoluteJoint final : public SelfIntegrated {
   double angle_ = 0.0;
   Eigen::Vector3d origin_;
   Eigen::Matrix3d frame_;
+  double friction_;
+  double inverse_inertia_;
   double damping_;
+  double h_ = 0.0;
+  double rate_before_ = 0.0;
   btRigidBody anchor_;  // static, never added to the world: the joint's fixed side
   AxisRows rows_;
 };
