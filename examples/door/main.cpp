@@ -2,7 +2,9 @@
 // 20 s of interaction pulling the door to o_d* = 90 deg, retreat clear of the door.
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "amppi/bullet/door.hpp"
@@ -40,9 +42,8 @@ DoorScenario make_scenario(Config& c) {
   w.physics.physics_substeps = c.get<int>("physics.substeps", w.physics.physics_substeps, at_least(1));
   c.validated("door", [&] { w.validate(); });
 
-  const double start_distance = c.get<double>("task.start_distance", 0.9, positive());
-  const double approach_distance = c.get<double>("task.approach_distance", 0.08, positive());
-  const double retreat_distance = c.get<double>("task.retreat_distance", 0.8, positive());
+  const double start_distance = c.get<double>("task.start_distance", 0.6, positive());
+  const double retreat_distance = c.get<double>("task.retreat_distance", 0.6, positive());
   s.interaction_duration = c.get<double>("task.interaction_duration", 20.0, positive());
   const double o_star = c.get<double>("task.reference_deg", 90.0, between(0.0, 90.0)) * kDeg;
   s.target_angle = c.get<double>("task.success_deg", 85.0, between(0.0, 90.0)) * kDeg;
@@ -53,6 +54,11 @@ DoorScenario make_scenario(Config& c) {
   const double q_pos = c.get<double>("weights.free_flight.Q_pos", 20.0, non_negative());
   const double q_att = c.get<double>("weights.free_flight.Q_att", 10.0, non_negative());
   const double terminal = c.get<double>("weights.free_flight.terminal", 10.0, non_negative());
+  // Table II has Q_f = 0 in free flight. But a cost that sees only the body cannot see the
+  // reference wind up while the hook presses on something: the planner's rollouts are all
+  // alike then, and the pressing force grows without bound. Any contact force is unwanted in
+  // free flight, so we keep the force term on there.
+  const double free_q_f = c.get<double>("weights.free_flight.Q_f", 1.0, non_negative());
   DoorCost interaction;
   auto& pose = interaction.term<PoseCost>();
   pose.position_weight = c.get<double>("weights.door.Q_pos", 0.0, non_negative());
@@ -66,11 +72,34 @@ DoorScenario make_scenario(Config& c) {
   interaction.term<ForceCost>().weight = c.get<double>("weights.door.Q_f", 1.0, non_negative());
   interaction.term<OrthogonalityCost>().weight =
       c.get<double>("weights.door.Q_or", 100.0, non_negative());
+  // Not in Table II: keeps the platform upright while the attitude is otherwise free.
+  interaction.term<TiltCost>().weight = c.get<double>("weights.door.Q_tilt", 50.0, non_negative());
 
+  // Poses from the door's geometry: the hook comes level with the top of the handle and
+  // passes over it into the gap between bar and panel (both are vertical: only from above can
+  // the hook get behind the bar, cf. the paper's roll); the retreat backs off and up.
   DoorWorld probe(w);
-  const InteractionState start = probe.hover_state(start_distance);
-  const InteractionState approach = probe.hover_state(approach_distance);
-  InteractionState retreat = probe.hover_state(retreat_distance);
+  const auto& door = probe.object();
+  const Eigen::Vector3d normal = door.normal();
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  const double above = c.get<double>("task.hook_above_handle", 0.035, non_negative());
+  const double below = c.get<double>("task.hook_below_handle_top", 0.03, non_negative());
+  // The middle of the gap between the panel's face and the bar's surface.
+  const double to_gap =
+      w.object.handle_radius + 0.5 * (w.object.handle_standoff - w.object.handle_radius);
+  const Eigen::Vector3d gap = door.handle_top() - to_gap * normal;
+  const Eigen::Vector3d gap_top = gap + above * up;
+  const auto hook_at = [&](const Eigen::Vector3d& tip) {
+    InteractionState x = probe.hover_state(0.0);  // level, rod along -normal
+    const Eigen::Vector3d rod = x.body.attitude.col(0);
+    x.body.position = tip - w.geometry.rod_length * rod + w.geometry.hook_length * up;
+    x.reference.position = x.body.position;
+    return x;
+  };
+  const InteractionState start = hook_at(gap_top + start_distance * normal);
+  // Two waypoints: over the gap, then down into it (the hook's top stays above the top leg).
+  const InteractionState over_gap = hook_at(gap_top);
+  const InteractionState approach = hook_at(gap - below * up);
   s.task.name = "door";
   s.task.start = start;
 
@@ -80,17 +109,34 @@ DoorScenario make_scenario(Config& c) {
     cost.set_weight("pose", 1.0, terminal);
     cost.set_weight("floor", 1.0);
     cost.set_weight("contact", 1.0);
+    cost.set_weight("force", 1.0);
+    cost.term<ForceCost>().weight = free_q_f;
+    cost.set_weight("tilt", 0.0);
     cost.term<PoseCost>().position_weight = q_pos;
     cost.term<PoseCost>().attitude_weight = q_att;
     cost.term<PoseCost>().goal_position = goal.body.position;
     cost.term<PoseCost>().goal_attitude = goal.body.attitude;
     return cost;
   };
+  const DoorCost over_gap_cost = free_flight(over_gap);
   const DoorCost approach_cost = free_flight(approach);
-  const DoorCost retreat_cost = free_flight(retreat);
+  auto over_gap_reached = std::make_shared<bool>(false);
+  // The retreat pose is fixed when the retreat begins: lift the hook over the handle, then
+  // back off along the rod, keeping the attitude.
+  auto retreat_goal = std::make_shared<std::optional<InteractionState>>();
   *s.task.object_reference = o_star;
-  s.task.cost_for_mode = [=](Mode m, double, const InteractionState&) {
-    return m == Mode::interaction ? interaction : m == Mode::approach ? approach_cost : retreat_cost;
+  s.task.cost_for_mode = [=](Mode m, double, const InteractionState& x) {
+    if (m == Mode::interaction) return interaction;
+    if (m == Mode::approach) {
+      if ((x.body.position - over_gap.body.position).norm() < 0.02) *over_gap_reached = true;
+      return *over_gap_reached ? approach_cost : over_gap_cost;
+    }
+    if (!*retreat_goal) {
+      InteractionState goal = x;
+      goal.body.position += -retreat_distance * x.body.attitude.col(0) + 0.15 * up;
+      *retreat_goal = goal;
+    }
+    return free_flight(**retreat_goal);
   };
 
   using Rule = runtime::ModeRule<InteractionState>;
@@ -100,11 +146,14 @@ DoorScenario make_scenario(Config& c) {
     };
   };
   Rule approach_rule{.min_time = 1.0, .max_time = approach_max, .hold_time = 0.3,
-                     .criterion = near(approach, 0.04)};
+                     .criterion = near(approach, 0.02)};
   Rule interaction_rule;
   interaction_rule.max_time = s.interaction_duration;
   Rule retreat_rule{.min_time = 1.0, .max_time = retreat_max, .hold_time = 0.3,
-                    .criterion = near(retreat, 0.1)};
+                    .criterion = [retreat_goal](const InteractionState& x, double) {
+                      return *retreat_goal &&
+                             (x.body.position - (*retreat_goal)->body.position).norm() < 0.1;
+                    }};
   s.task.modes = runtime::ModeMachine<InteractionState>(approach_rule, interaction_rule, retreat_rule);
 
   std::ostringstream meta;

@@ -99,40 +99,58 @@ struct UnwantedContactCost {
   }
 };
 
+/// Tilt (not in the paper): Q_tilt theta^2, theta the angle between z_B and z_W. Table II
+/// leaves the attitude free while interacting with the door (Q_att = 0); with the paper's
+/// angular noise a rollout can then roll the platform over, which nothing else penalises. A
+/// small weight keeps it upright and leaves the yaw (which eq. (21) steers) and the slight roll
+/// the hook needs free. Default 0: the paper's cost.
+struct TiltCost {
+  static constexpr std::string_view name = "tilt";
+  double weight = 0.0;  ///< Q_tilt [1/rad^2]
+
+  template <class State>
+  double operator()(const State& x) const {
+    if (weight == 0.0) return 0.0;
+    const double c = std::clamp(x.body.attitude(2, 2), -1.0, 1.0);  // z_B . z_W
+    const double theta = std::acos(c);
+    return weight * theta * theta;
+  }
+};
+
 /// The door task's cost in interaction mode, Table II: Q_d 100, d_min 0.03 m, Q_f 1, Q_o 150
 /// with o* = 90 deg, Q_or 100, Q_pos 0, Q_att 0; plus floor clearance and unwanted contact.
 /// Terms, in order: pose (17), object (18), distance (19), force (20), orthogonality (21),
-/// floor, contact. Weights live in each term; the TermCost stage weights (all 1) switch terms
+/// floor, contact, tilt (off). Weights live in each term; the TermCost stage weights (all 1) switch terms
 /// on and off (e.g. for the approach and retreat modes).
 template <class State>
 class DoorCostFor : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost,
-                                    OrthogonalityCost, FloorCost, UnwantedContactCost> {
+                                    OrthogonalityCost, FloorCost, UnwantedContactCost, TiltCost> {
   using Base = TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, OrthogonalityCost,
-                        FloorCost, UnwantedContactCost>;
+                        FloorCost, UnwantedContactCost, TiltCost>;
 
  public:
   DoorCostFor()
       : Base(PoseCost{.position_weight = 0.0, .attitude_weight = 0.0},
              ObjectCost{.reference = std::numbers::pi / 2, .weight = 150.0},
              DistanceCost{.weight = 100.0, .threshold = 0.03}, ForceCost{.weight = 1.0},
-             OrthogonalityCost{.weight = 100.0}, FloorCost{}, UnwantedContactCost{}) {}
+             OrthogonalityCost{.weight = 100.0}, FloorCost{}, UnwantedContactCost{}, TiltCost{}) {}
 };
 
 /// The valve task's cost in interaction mode, Table II: Q_d 100, d_min 0.08 m, Q_f 1, Q_o 1
 /// (o* = 0, set it), Q_pos 0, Q_att 10; plus floor clearance and unwanted contact. Terms, in
-/// order: pose (17), object (18), distance (19), force (20), floor, contact.
+/// order: pose (17), object (18), distance (19), force (20), floor, contact, tilt (off).
 template <class State>
 class ValveCostFor : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost,
-                                     FloorCost, UnwantedContactCost> {
-  using Base =
-      TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, FloorCost, UnwantedContactCost>;
+                                     FloorCost, UnwantedContactCost, TiltCost> {
+  using Base = TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, FloorCost,
+                        UnwantedContactCost, TiltCost>;
 
  public:
   ValveCostFor()
       : Base(PoseCost{.position_weight = 0.0, .attitude_weight = 10.0},
              ObjectCost{.reference = 0.0, .weight = 1.0},
              DistanceCost{.weight = 100.0, .threshold = 0.08}, ForceCost{.weight = 1.0},
-             FloorCost{}, UnwantedContactCost{}) {}
+             FloorCost{}, UnwantedContactCost{}, TiltCost{}) {}
 };
 
 /// The costs on the Bullet worlds' state.
