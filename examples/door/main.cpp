@@ -140,13 +140,15 @@ DoorScenario make_scenario(Config& c) {
   };
 
   using Rule = runtime::ModeRule<InteractionState>;
-  const auto near = [](const InteractionState& goal, double tolerance) {
-    return [goal, tolerance](const InteractionState& x, double) {
-      return (x.body.position - goal.body.position).norm() < tolerance;
-    };
-  };
+  // The hook must be in the gap, not near it: judge the end-effector, to a tolerance well
+  // under the gap's width.
+  const double insert_tolerance = c.get<double>("task.insert_tolerance", 0.01, positive());
   Rule approach_rule{.min_time = 1.0, .max_time = approach_max, .hold_time = 0.3,
-                     .criterion = near(approach, 0.02)};
+                     .criterion = [goal = approach.body.position +
+                                          approach.body.attitude * w.geometry.end_effector(),
+                                   insert_tolerance](const InteractionState& x, double) {
+                       return (x.end_effector - goal).norm() < insert_tolerance;
+                     }};
   Rule interaction_rule;
   interaction_rule.max_time = s.interaction_duration;
   Rule retreat_rule{.min_time = 1.0, .max_time = retreat_max, .hold_time = 0.3,
