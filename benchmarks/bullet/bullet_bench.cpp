@@ -1,8 +1,9 @@
 // Speed of the Bullet door and valve worlds (issue 4's targets):
-// - one planner step (15 ms: four 3.75 ms Bullet steps) of raw Bullet under a fixed wrench
-//   against the closed-loop model step, free and in contact; the model should add <= 10 %.
-//   "Raw" is this world's own Bullet stepping (BM_RawBulletStep) and, for scale, a stock Bullet
-//   world of the same door scene (btDbvtBroadphase, btHingeConstraint, stepSimulation:
+// - one planner step (15 ms: four 3.75 ms Bullet steps) of raw Bullet against the closed-loop
+//   model step, free and in contact; the model should add <= 10 %. "Raw" is this world's own
+//   Bullet stepping replaying the closed loop's wrenches (BM_RawBulletStep: the same physics
+//   without the controller, the reference and the state) and, for scale, a stock Bullet world
+//   of the same door scene (btDbvtBroadphase, btHingeConstraint, stepSimulation, a fixed wrench:
 //   BM_StockBulletStep);
 // - the solver's rollouts per second on the door model at K = 20, 100, 1000, 1 and 2 threads
 //   (>= 1.8x from 1 to 2 threads);
@@ -30,7 +31,8 @@ constexpr double kDt = 0.015;
 constexpr int kHorizon = 66;  // a rollout: resets happen as often as in the solver
 
 /// A scene for the step benchmarks: the start, and the body-frame wrench that holds the AM
-/// there without a controller (gravity compensation plus the push the impedance spring makes).
+/// there without a controller (gravity compensation plus the push the impedance spring makes;
+/// the stock-Bullet baseline applies it).
 struct Scene {
   InteractionState start;
   Vector6d wrench;
@@ -81,14 +83,36 @@ Scene make_scene(const World& w, bool contact) {
   }
 }
 
-/// Raw Bullet: the Bullet steps of one planner step under the fixed holding wrench.
+/// The wrenches of a closed-loop rollout from the scene's start under a_r = 0, one per
+/// controller period, computed outside the model from Bullet's state (the model's loop, written
+/// out): replaying them through step_physics is the model's Bullet work without its controller.
+template <class World>
+std::vector<Vector6d> closed_loop_wrenches(const World& prototype, const InteractionState& start) {
+  World world(prototype);
+  world.reset(start);
+  const int periods = world.params().physics.controller_substeps;
+  const int substeps = world.params().physics.physics_substeps;
+  const double h_c = kDt / periods;
+  ReferenceState reference = start.reference;
+  reference.acceleration.setZero();
+  std::vector<Vector6d> wrenches;
+  for (int i = 0; i < kHorizon * periods; ++i) {
+    wrenches.push_back(world.controller().wrench(world.body_state(), reference));
+    world.step_physics(wrenches.back(), h_c / substeps, substeps);
+    ReferenceIntegrator::step(reference, Vector6d::Zero(), h_c);
+  }
+  return wrenches;
+}
+
+/// Raw Bullet: the Bullet steps of one planner step, replaying the closed loop's wrenches.
 template <class World>
 void BM_RawBulletStep(benchmark::State& state) {
   World world;
   const Scene scene = make_scene(world, state.range(0) != 0);
-  const int substeps =
-      world.params().physics.controller_substeps * world.params().physics.physics_substeps;
-  const double h = kDt / substeps;
+  const std::vector<Vector6d> wrenches = closed_loop_wrenches(world, scene.start);
+  const int periods = world.params().physics.controller_substeps;
+  const int substeps = world.params().physics.physics_substeps;
+  const double h = kDt / (periods * substeps);
   int i = 0;
   world.reset(scene.start);
   for (auto _ : state) {
@@ -96,7 +120,7 @@ void BM_RawBulletStep(benchmark::State& state) {
       world.reset(scene.start);
       i = 0;
     }
-    world.step_physics(scene.wrench, h, substeps);
+    for (int k = 0; k < periods; ++k) world.step_physics(wrenches[i * periods + k], h, substeps);
   }
   state.SetItemsProcessed(state.iterations());
 }

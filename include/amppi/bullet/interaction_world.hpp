@@ -224,6 +224,13 @@ class InteractionWorld {
     for (int i = 0; i < steps; ++i) scene_->substep(w, h, tally);
   }
 
+  /// The AM's state as Bullet has it now (after step_physics, state() is stale).
+  RigidBodyState body_state() const {
+    RigidBodyState x;
+    scene_->manipulator.get_state(x);
+    return x;
+  }
+
   /// The object's Bullet description (hinge axis, handle or rim geometry), for tests and plots.
   const Object& object() const { return scene_->object; }
 
@@ -255,7 +262,7 @@ class InteractionWorld {
       world.addRigidBody(&object.body());
       world.addConstraint(&object.joint(), true);
       world.set_dynamic_bodies(&manipulator.body(), &object.body(), &object.integrator());
-      core.broadphase().add_pair(manipulator.body(), object.body());
+      core.add_pair(manipulator.body(), object.body());
       floor.setCollisionShape(&floor_shape);
       floor.setUserIndex(bullet_detail::kFloor);
       floor.setFriction(p.physics.floor_friction);
@@ -263,7 +270,7 @@ class InteractionWorld {
       if (has_floor) {
         world.addCollisionObject(&floor, btBroadphaseProxy::StaticFilter,
                                  btBroadphaseProxy::AllFilter ^ btBroadphaseProxy::StaticFilter);
-        core.broadphase().add_pair(manipulator.body(), floor);
+        core.add_pair(manipulator.body(), floor);
       }
     }
     Scene(const Scene&) = delete;

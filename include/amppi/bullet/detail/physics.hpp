@@ -20,6 +20,8 @@
 #include <btBulletCollisionCommon.h>
 #include <btBulletDynamicsCommon.h>
 
+#include "amppi/bullet/detail/compound_pair.hpp"
+
 #ifndef BT_USE_DOUBLE_PRECISION
 #error "amppi's Bullet worlds need the double-precision Bullet build: link amppi::bullet"
 #endif
@@ -46,9 +48,9 @@ inline btTransform to_bt(const Eigen::Matrix3d& rotation, const Eigen::Vector3d&
 enum BodyIndex : int { kManipulator = 0, kObject = 1, kFloor = 2 };
 
 /// A broadphase that reports a fixed list of pairs, declared once after the bodies are added,
-/// and never adds or removes one. The narrowphase of a pair whose bodies are far apart is a
-/// root-AABB test inside the compound algorithm, so nothing is lost, and the pairs' collision
-/// algorithms (and their child caches) live as long as the world: a step never allocates.
+/// and never adds or removes one. The pairs' collision algorithms are made when they are
+/// declared and live as long as the world, so a step never allocates; far pairs are skipped by
+/// near_callback.
 class FixedPairBroadphase final : public btBroadphaseInterface {
  public:
   FixedPairBroadphase() = default;
@@ -101,15 +103,33 @@ class FixedPairBroadphase final : public btBroadphaseInterface {
   }
   void printStats() override {}
 
-  /// Declares that a and b (both already in the world) may touch.
-  void add_pair(btCollisionObject& a, btCollisionObject& b) {
-    pairs_.addOverlappingPair(a.getBroadphaseHandle(), b.getBroadphaseHandle());
+  /// Declares that a and b (both already in the world) may touch, and makes their algorithm.
+  void add_pair(btCollisionObject& a, btCollisionObject& b, btDispatcher& dispatcher) {
+    btBroadphasePair* pair =
+        pairs_.addOverlappingPair(a.getBroadphaseHandle(), b.getBroadphaseHandle());
+    const auto* first = static_cast<const btCollisionObject*>(pair->m_pProxy0->m_clientObject);
+    const auto* second = static_cast<const btCollisionObject*>(pair->m_pProxy1->m_clientObject);
+    const btCollisionObjectWrapper w0(nullptr, first->getCollisionShape(), first,
+                                      first->getWorldTransform(), -1, -1);
+    const btCollisionObjectWrapper w1(nullptr, second->getCollisionShape(), second,
+                                      second->getWorldTransform(), -1, -1);
+    pair->m_algorithm = dispatcher.findAlgorithm(&w0, &w1, nullptr, BT_CONTACT_POINT_ALGORITHMS);
   }
 
  private:
   btHashedOverlappingPairCache pairs_;
   btAlignedObjectArray<btBroadphaseProxy*> proxies_;
   int last_id_ = 0;
+};
+
+/// btCollisionDispatcher with room for as many manifolds as its pool holds, so that a new child
+/// pair's manifold never grows the array in a step.
+class Dispatcher final : public btCollisionDispatcher {
+ public:
+  Dispatcher(btCollisionConfiguration* configuration, int manifolds)
+      : btCollisionDispatcher(configuration) {
+    m_manifoldsPtr.reserve(manifolds);
+  }
 };
 
 /// The narrowphase of a pair whose bounding boxes (grown by Bullet's contact threshold) are
@@ -289,9 +309,11 @@ class PhysicsCore {
  public:
   PhysicsCore(double gravity, int solver_iterations)
       : configuration_(construction_info()),
-        dispatcher_(&configuration_),
+        dispatcher_(&configuration_, kPoolSize),
         world_(&dispatcher_, &broadphase_, &solver_, &configuration_) {
     dispatcher_.setNearCallback(&near_callback);
+    dispatcher_.registerCollisionCreateFunc(COMPOUND_SHAPE_PROXYTYPE, COMPOUND_SHAPE_PROXYTYPE,
+                                            &compound_pair_);
     world_.setGravity(btVector3(0.0, 0.0, -gravity));
     world_.setForceUpdateAllAabbs(false);
     btContactSolverInfo& info = world_.getSolverInfo();
@@ -304,7 +326,10 @@ class PhysicsCore {
 
   SteppedWorld& world() { return world_; }
   const SteppedWorld& world() const { return world_; }
-  FixedPairBroadphase& broadphase() { return broadphase_; }
+  /// Declares that a and b (both already in the world) may touch.
+  void add_pair(btCollisionObject& a, btCollisionObject& b) {
+    broadphase_.add_pair(a, b, dispatcher_);
+  }
 
   /// Forgets all contacts and the solver's random seed: the state a fresh world starts in.
   void forget_history() {
@@ -316,13 +341,18 @@ class PhysicsCore {
  private:
   static btDefaultCollisionConstructionInfo construction_info() {
     btDefaultCollisionConstructionInfo info;
-    info.m_defaultMaxPersistentManifoldPoolSize = 128;
-    info.m_defaultMaxCollisionAlgorithmPoolSize = 128;
+    info.m_defaultMaxPersistentManifoldPoolSize = kPoolSize;
+    info.m_defaultMaxCollisionAlgorithmPoolSize = kPoolSize;
+    info.m_customCollisionAlgorithmMaxElementSize = sizeof(CompoundPairAlgorithm);
     return info;
   }
 
+  /// Manifolds and collision algorithms: at most one per child pair (3 x 20 for the valve).
+  static constexpr int kPoolSize = 128;
+
+  CompoundPairAlgorithm::CreateFunc compound_pair_;
   btDefaultCollisionConfiguration configuration_;
-  btCollisionDispatcher dispatcher_;
+  Dispatcher dispatcher_;
   FixedPairBroadphase broadphase_;
   btSequentialImpulseConstraintSolver solver_;
   SteppedWorld world_;

@@ -1,0 +1,122 @@
+// Narrowphase between two compound shapes (the AM against the door or the valve), replacing
+// btCompoundCompoundCollisionAlgorithm. Not API.
+//
+// Bullet's algorithm keeps its child pairs in a hash map and frees a child pair, and the
+// scratch array it queued it in, whenever the children's boxes part: a rollout that makes and
+// breaks contact allocates inside step(). Here every child pair has a fixed slot; its algorithm
+// (from the dispatcher's pool) is made on the first overlap and kept, and when the boxes part
+// its contacts are dropped, which is what freeing it did. With a handful of children a double
+// loop over child boxes also costs less than the trees and the hash lookups.
+#pragma once
+
+#include <new>
+
+#include <btBulletCollisionCommon.h>
+
+namespace amppi::bullet_detail {
+
+class CompoundPairAlgorithm final : public btCollisionAlgorithm {
+ public:
+  CompoundPairAlgorithm(const btCollisionAlgorithmConstructionInfo& ci,
+                        const btCollisionObjectWrapper* a, const btCollisionObjectWrapper* b)
+      : btCollisionAlgorithm(ci),
+        count0_(compound(a).getNumChildShapes()),
+        count1_(compound(b).getNumChildShapes()) {
+    slots_.resize(count0_ * count1_, nullptr);
+    min1_.resize(count1_, btVector3(0.0, 0.0, 0.0));
+    max1_.resize(count1_, btVector3(0.0, 0.0, 0.0));
+    scratch_.reserve(4);
+  }
+  CompoundPairAlgorithm(const CompoundPairAlgorithm&) = delete;
+  CompoundPairAlgorithm& operator=(const CompoundPairAlgorithm&) = delete;
+  ~CompoundPairAlgorithm() override {
+    for (int i = 0; i < slots_.size(); ++i) {
+      if (slots_[i]) {
+        slots_[i]->~btCollisionAlgorithm();
+        m_dispatcher->freeCollisionAlgorithm(slots_[i]);
+      }
+    }
+  }
+
+  /// Child boxes are compared in the frame of compound a, so which child pairs are tested (and
+  /// hence which speculative contacts exist) depends only on the two bodies' relative pose, not
+  /// on where the scene sits in the world.
+  void processCollision(const btCollisionObjectWrapper* a, const btCollisionObjectWrapper* b,
+                        const btDispatcherInfo& info, btManifoldResult* out) override {
+    const btCompoundShape& shape0 = compound(a);
+    const btCompoundShape& shape1 = compound(b);
+    const btTransform b_in_a = a->getWorldTransform().inverseTimes(b->getWorldTransform());
+    for (int j = 0; j < count1_; ++j) {
+      shape1.getChildShape(j)->getAabb(b_in_a * shape1.getChildTransform(j), min1_[j], max1_[j]);
+    }
+    const btCollisionObjectWrapper* saved0 = out->getBody0Wrap();
+    const btCollisionObjectWrapper* saved1 = out->getBody1Wrap();
+    for (int i = 0; i < count0_; ++i) {
+      btVector3 min0, max0;
+      shape0.getChildShape(i)->getAabb(shape0.getChildTransform(i), min0, max0);
+      for (int j = 0; j < count1_; ++j) {
+        btCollisionAlgorithm*& slot = slots_[i * count1_ + j];
+        if (!TestAabbAgainstAabb2(min0, max0, min1_[j], max1_[j])) {
+          if (slot) drop_contacts(*slot);
+          continue;
+        }
+        const btTransform t0 = a->getWorldTransform() * shape0.getChildTransform(i);
+        const btTransform t1 = b->getWorldTransform() * shape1.getChildTransform(j);
+        const btCollisionObjectWrapper child0(a, shape0.getChildShape(i), a->getCollisionObject(),
+                                              t0, -1, i);
+        const btCollisionObjectWrapper child1(b, shape1.getChildShape(j), b->getCollisionObject(),
+                                              t1, -1, j);
+        if (!slot) {
+          slot = m_dispatcher->findAlgorithm(&child0, &child1, nullptr, BT_CONTACT_POINT_ALGORITHMS);
+        }
+        out->setBody0Wrap(&child0);
+        out->setBody1Wrap(&child1);
+        out->setShapeIdentifiersA(-1, i);
+        out->setShapeIdentifiersB(-1, j);
+        slot->processCollision(&child0, &child1, info, out);
+      }
+    }
+    out->setBody0Wrap(saved0);
+    out->setBody1Wrap(saved1);
+  }
+
+  btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
+                                 btManifoldResult*) override {
+    return 1.0;  // no continuous collision detection
+  }
+
+  void getAllContactManifolds(btManifoldArray& manifolds) override {
+    for (int i = 0; i < slots_.size(); ++i) {
+      if (slots_[i]) slots_[i]->getAllContactManifolds(manifolds);
+    }
+  }
+
+  struct CreateFunc final : btCollisionAlgorithmCreateFunc {
+    btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
+                                                   const btCollisionObjectWrapper* a,
+                                                   const btCollisionObjectWrapper* b) override {
+      void* memory = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(CompoundPairAlgorithm));
+      return new (memory) CompoundPairAlgorithm(ci, a, b);
+    }
+  };
+
+ private:
+  static const btCompoundShape& compound(const btCollisionObjectWrapper* w) {
+    return *static_cast<const btCompoundShape*>(w->getCollisionShape());
+  }
+
+  void drop_contacts(btCollisionAlgorithm& algorithm) {
+    scratch_.resize(0);
+    algorithm.getAllContactManifolds(scratch_);
+    for (int k = 0; k < scratch_.size(); ++k) {
+      if (scratch_[k]->getNumContacts() > 0) scratch_[k]->clearManifold();
+    }
+  }
+
+  int count0_, count1_;
+  btAlignedObjectArray<btCollisionAlgorithm*> slots_;
+  btAlignedObjectArray<btVector3> min1_, max1_;
+  btManifoldArray scratch_;
+};
+
+}  // namespace amppi::bullet_detail
