@@ -98,7 +98,11 @@ TEST(InteractionCosts, DefaultsAreTableII) {
   EXPECT_EQ(valve.term<DistanceCost>().threshold, 0.08);
   EXPECT_EQ(valve.term<ForceCost>().weight, 1.0);
   EXPECT_EQ(DoorCost::names[4], "orthogonality");
-  EXPECT_EQ(ValveCost::names.size(), 6u);
+  EXPECT_EQ(DoorCost::index("contact"), 6u);
+  EXPECT_EQ(ValveCost::index("contact"), 5u);
+  // Terms beyond the paper's are off or mild by default.
+  EXPECT_EQ(door.term<TiltCost>().weight, 0.0);
+  EXPECT_EQ(valve.term<TiltCost>().weight, 0.0);
 }
 
 TEST(InteractionCosts, EachTermIsReportedOnItsOwnAndTheySumToTheStageCost) {
