@@ -28,16 +28,17 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   auto& w = task.world;
   w.object.centre = c.get_vector3("valve.centre", w.object.centre);
   w.object.heading = c.get<double>("valve.heading", w.object.heading);
-  w.object.friction = c.get<double>("valve.friction", w.object.friction, non_negative());
+  // Smaller than ValveParams' default: the paper's valve has "small friction", and with
+  // Q_f = 1 a valve that needs 3 N to turn costs the planner more than turning it gains.
+  w.object.friction = c.get<double>("valve.friction", 0.05, non_negative());
   w.object.damping = c.get<double>("valve.damping", w.object.damping, non_negative());
   w.physics.contact_friction =
       c.get<double>("physics.contact_friction", w.physics.contact_friction, non_negative());
   w.physics.physics_substeps = c.get<int>("physics.substeps", w.physics.physics_substeps, at_least(1));
   c.validated("valve", [&] { w.validate(); });
 
-  const double start_distance = c.get<double>("task.start_distance", 0.6, positive());
-  const double approach_distance = c.get<double>("task.approach_distance", 0.0, Range{-0.2, 1.0});
-  const double retreat_distance = c.get<double>("task.retreat_distance", 0.6, positive());
+  const double start_distance = c.get<double>("task.start_height", 0.4, positive());
+  const double retreat_distance = c.get<double>("task.retreat_height", 0.3, positive());
   const double approach_max = c.get<double>("task.approach_max_time", 8.0, positive());
   const double retreat_max = c.get<double>("task.retreat_max_time", 6.0, positive());
   const double q_pos = c.get<double>("weights.free_flight.Q_pos", 20.0, non_negative());
@@ -48,17 +49,43 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   auto& pose = interaction_cost.term<PoseCost>();
   pose.position_weight = c.get<double>("weights.valve.Q_pos", 0.0, non_negative());
   pose.attitude_weight = c.get<double>("weights.valve.Q_att", 10.0, non_negative());
-  interaction_cost.term<ObjectCost>().weight = c.get<double>("weights.valve.Q_o", 1.0, non_negative());
+  // Table II has Q_o = 1. In our Bullet valve the attitude term's spread over the rollouts
+  // then drowns what a small turn gains, and the valve is never turned (measured: 0 rad in
+  // 30 s); Q_o = 30 turns it 6 rad in about 3 s.
+  interaction_cost.term<ObjectCost>().weight = c.get<double>("weights.valve.Q_o", 30.0, non_negative());
   auto& distance = interaction_cost.term<DistanceCost>();
   distance.weight = c.get<double>("weights.valve.Q_d", 100.0, non_negative());
   distance.threshold = c.get<double>("weights.valve.d_min", 0.08, non_negative());
   interaction_cost.term<ForceCost>().weight = c.get<double>("weights.valve.Q_f", 1.0, non_negative());
 
+  // Poses from the valve's geometry: the hook comes down into the wheel between two spokes
+  // (at 180 deg from spoke 0, `insert_radius` from the hub), from straight above, and leaves
+  // the same way.
   ValveWorld probe(w);
-  task.start = probe.hover_state(start_distance);
-  const InteractionState approach = probe.hover_state(approach_distance);
-  InteractionState retreat = probe.hover_state(retreat_distance);
-  retreat.body.position.z() += 0.2;
+  const double insert_radius = c.get<double>("task.insert_radius", 0.065, positive());
+  const double insert_depth = c.get<double>("task.insert_depth", 0.0, Range{-0.02, 0.05});
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  const auto hook_at = [&](const Eigen::Vector3d& tip) {
+    InteractionState x = probe.hover_state(0.0);  // level, rod along x_V
+    const Eigen::Vector3d rod = x.body.attitude.col(0);
+    x.body.position = tip - w.geometry.rod_length * rod + w.geometry.hook_length * up;
+    x.reference.position = x.body.position;
+    return x;
+  };
+  const Eigen::Vector3d x_v(std::cos(w.object.heading), std::sin(w.object.heading), 0.0);
+  const Eigen::Vector3d inside = w.object.centre - insert_radius * x_v + insert_depth * up;
+  const std::string approach_from = c.get<std::string>("task.approach_from", "side");
+  if (approach_from != "side" && approach_from != "above") {
+    throw ConfigError(c.source() + ": task.approach_from = \"" + approach_from +
+                      "\" (it should be \"side\" or \"above\")");
+  }
+  // "side": the hook level with the rim, just outside it (it turns the valve by the rim and
+  // the spokes' ends); "above": down into the wheel between two spokes.
+  const bool above = approach_from == "above";
+  task.start = above ? hook_at(inside + start_distance * up) : probe.hover_state(start_distance);
+  const InteractionState approach = above ? hook_at(inside) : probe.hover_state(0.0);
+  InteractionState retreat =
+      above ? hook_at(inside + retreat_distance * up) : probe.hover_state(retreat_distance);
   pose.goal_position = approach.body.position;
   pose.goal_attitude = approach.body.attitude;  // level: Q_att keeps the AM upright
 
@@ -68,6 +95,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
     cost.set_weight("pose", 1.0, terminal);
     cost.set_weight("floor", 1.0);
     cost.set_weight("contact", 1.0);
+    cost.set_weight("force", 1.0);  // no pressing in free flight (see examples/door)
     cost.term<PoseCost>().position_weight = q_pos;
     cost.term<PoseCost>().attitude_weight = q_att;
     cost.term<PoseCost>().goal_position = goal.body.position;
@@ -94,7 +122,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
     };
   };
   Rule approach_rule{.min_time = 1.0, .max_time = approach_max, .hold_time = 0.3,
-                     .criterion = near(approach, 0.04)};
+                     .criterion = near(approach, 0.02)};
   Rule retreat_rule{.min_time = 1.0, .max_time = retreat_max, .hold_time = 0.3,
                     .criterion = near(retreat, 0.1)};
   task.modes = runtime::ModeMachine<InteractionState>(approach_rule, std::move(interaction),

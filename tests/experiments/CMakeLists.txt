@@ -1,0 +1,25 @@
+# The paper's three experiments as tests, on the simulated clock (fixed latency: the same run
+# on every machine of this kind), each judged by its own success criteria (exit code). The
+# defaults are the paper's; the valve runs are shortened here to keep CI time sane: two of the
+# six alternating references, two of the three disturbances.
+set(out ${CMAKE_CURRENT_BINARY_DIR})
+if(TARGET amppi_door)
+  add_test(NAME experiment_door
+    COMMAND amppi_door --quiet --output ${out}/door.csv)
+  add_test(NAME experiment_valve
+    COMMAND amppi_valve --quiet --output ${out}/valve.csv
+            --set task.rotations=2 --set task.duration=20)
+  add_test(NAME experiment_valve_disturbance
+    COMMAND amppi_valve_disturbance --quiet --output ${out}/valve_disturbance.csv
+            --set disturbance.count=2 --set task.interaction_duration=20)
+  set_tests_properties(experiment_door experiment_valve experiment_valve_disturbance
+    PROPERTIES TIMEOUT 1200 LABELS experiment FIXTURES_SETUP experiment_logs)
+  # The plot script renders the figures from those logs.
+  find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(SYSTEM_PYTHON3)
+    add_test(NAME experiment_plots
+      COMMAND ${SYSTEM_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/plot.py ${out})
+    set_tests_properties(experiment_plots PROPERTIES FIXTURES_REQUIRED experiment_logs
+      LABELS experiment PASS_REGULAR_EXPRESSION "door_path.png.*door_costs.png")
+  endif()
+endif()
