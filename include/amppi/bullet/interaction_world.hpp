@@ -28,8 +28,9 @@ namespace amppi {
 /// Substeps: a planner step dt is split into `controller_substeps` controller periods (the
 /// wrench is recomputed, then held in F_B), each of `physics_substeps` Bullet steps. The default
 /// 15 ms / 4 = 3.75 ms (the paper's r_c = 250 Hz is 4 ms) with one Bullet step per period keeps
-/// the hook from passing through the 1 cm-radius handle bar up to a relative speed of
-/// (hook radius + bar radius) / 3.75 ms = 4.7 m/s (tests/bullet/tunnelling_test.cpp).
+/// the hook from passing through the handle bar, a spoke or the rim (all 1 cm collision radius)
+/// up to a relative speed of (hook radius + bar radius) / 3.75 ms = 4.7 m/s; the tests sweep it
+/// at up to 4 m/s (tests/bullet/tunnelling_test.cpp). Each physics substep halves the step.
 struct BulletSettings {
   int controller_substeps = 4;  ///< controller periods per planner step
   int physics_substeps = 1;     ///< Bullet steps per controller period
