@@ -68,6 +68,7 @@ install(FILES
 if(AMPPI_BUILD_TESTS OR AMPPI_BUILD_EXAMPLES OR AMPPI_BUILD_BENCHMARKS)
   include(cmake/amppiProjectOptions.cmake)
 endif()
+include(cmake/amppiDocs.cmake)
 # The tests run the examples (the paper's experiments are tests too), so they need them built.
 if(AMPPI_BUILD_EXAMPLES OR AMPPI_BUILD_TESTS)
   add_subdirectory(examples)

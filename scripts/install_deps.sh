@@ -11,6 +11,7 @@ packages=(
   libbenchmark-dev
   nlohmann-json3-dev
   python3 python3-matplotlib
+  doxygen
 )
 
 missing=()
