@@ -98,6 +98,47 @@ TEST(DoorWorld, HookBehindTheHandlePulledAwayOpensTheDoor) {
   EXPECT_LT((world.state().end_effector - world.state().object_point).norm(), 0.03);
 }
 
+TEST(DoorWorld, HookRolledInBehindTheBarThenPulledOpensTheDoor) {
+  // The insertion the paper describes: level, the hook beside the bar (2 cm to its hinge side)
+  // and 10 cm out; in, behind the bar's depth (0.5 s); a 35 deg roll about the rod swings the
+  // hook's lower end behind the bar (0.5 s); then a pull at 0.15 m/s. All through a_r alone.
+  DoorWorld world;
+  InteractionState x = testing::hooked_door_state(world, 0.0);
+  x.body.position.y() += 0.10;
+  x.reference.position = x.body.position;
+  world.reset(x);
+  const auto a_r = [](int i) {
+    Vector6d a = Vector6d::Zero();
+    const double t = i * kDt;
+    if (t < 0.25) {
+      a[1] = -1.6;  // bang-bang: 0.1 m along -y in 0.5 s
+    } else if (t < 0.5) {
+      a[1] = 1.6;
+    } else if (t < 0.75) {
+      a[3] = 9.77;  // about the rod: 9.77 rad/s^2 x 0.25 s^2 = 35 deg in 0.5 s
+    } else if (t < 1.0) {
+      a[3] = -9.77;
+    } else if (t < 1.25) {
+      a[1] = 0.6;  // then away from the door at 0.15 m/s
+    }
+    return a;
+  };
+  double roll_at_contact = 0.0;
+  bool touched = false;
+  for (int i = 0; i < 240; ++i) {
+    world.step(a_r(i), kDt);
+    const InteractionState& s = world.state();
+    if (s.hook_contact && !touched) {
+      touched = true;
+      roll_at_contact = std::atan2(s.body.attitude(2, 1), s.body.attitude(2, 2));
+    }
+  }
+  ASSERT_TRUE(touched);
+  EXPECT_GT(roll_at_contact, 25.0 * std::numbers::pi / 180.0);
+  EXPECT_GT(world.state().object_angle, 0.3);
+  EXPECT_TRUE(world.state().hook_contact);
+}
+
 TEST(DoorWorld, StaticPushOnThePanelReportsTheAppliedForce) {
   DoorWorld world;
   const DoorParams& d = world.params().object;
