@@ -86,6 +86,7 @@ struct DoorParams {
     return {width - handle_edge_offset, 0.5 * thickness + handle_standoff,
             handle_height - 0.5 * handle_length};
   }
+  /// The bar's upper axis end point in O for the closed door.
   Eigen::Vector3d handle_top_in_door_frame() const {
     return handle_bottom_in_door_frame() + Eigen::Vector3d(0.0, 0.0, handle_length);
   }
@@ -199,6 +200,6 @@ class DoorBody {
 
 /// The door world as an amppi Model (see InteractionWorld).
 using DoorWorld = InteractionWorld<bullet_detail::DoorBody>;
-using DoorWorldParams = DoorWorld::Params;
+using DoorWorldParams = DoorWorld::Params;  ///< The parameters of a DoorWorld.
 
 }  // namespace amppi

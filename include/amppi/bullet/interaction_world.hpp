@@ -40,6 +40,7 @@ struct BulletSettings {
   bool floor = true;              ///< a collision plane z = floor_height (the costs use it anyway)
   double floor_height = 0.0;      ///< [m]
 
+  /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
     const char* owner = "BulletSettings";
     if (controller_substeps < 1) {
@@ -73,9 +74,9 @@ template <class ObjectParams>
 struct InteractionWorldParams {
   RigidBodyParams body;                                   ///< Table I mass and inertia
   ImpedanceParams impedance = ImpedanceParams::paper();   ///< Table I gains, J_v = J
-  AerialManipulatorGeometry geometry;
-  BulletSettings physics;
-  ObjectParams object;
+  AerialManipulatorGeometry geometry;                     ///< AM collision shapes, F_B
+  BulletSettings physics;                                 ///< substeps, friction, floor
+  ObjectParams object;                                    ///< the door or valve
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
@@ -105,8 +106,10 @@ struct InteractionWorldParams {
 template <class Object>
 class InteractionWorld {
  public:
+  /// x~ of eq. (14) plus the outputs the costs read.
   using State = InteractionState;
   using Input = Vector6d;  ///< a_r = [linear in F_W; angular in the reference body frame]
+  /// Body, impedance, geometry, physics and object parameters.
   using Params = InteractionWorldParams<typename Object::Params>;
 
   /// Builds the world and starts from hover_state(). Throws std::invalid_argument for invalid
@@ -118,6 +121,7 @@ class InteractionWorld {
     reset(hover_state());
   }
 
+  /// Builds a new world with other's parameters and state (see the class comment).
   InteractionWorld(const InteractionWorld& other)
       : params_(other.params_),
         controller_(other.controller_),
@@ -125,11 +129,14 @@ class InteractionWorld {
     reset(other.state_);
     state_ = other.state_;
   }
+  /// Builds a copy (as the copy constructor) and moves it in.
   InteractionWorld& operator=(const InteractionWorld& other) {
     if (this != &other) *this = InteractionWorld(other);
     return *this;
   }
+  /// Takes over the world; the moved-from one may only be assigned to or destroyed.
   InteractionWorld(InteractionWorld&&) noexcept = default;
+  /// Takes over the world, as the move constructor.
   InteractionWorld& operator=(InteractionWorld&&) noexcept = default;
   ~InteractionWorld() = default;
 
@@ -179,8 +186,11 @@ class InteractionWorld {
     if (!state_.all_finite()) break_down();
   }
 
+  /// The current state x~.
   const State& state() const { return state_; }
+  /// The parameters given at construction.
   const Params& params() const { return params_; }
+  /// The impedance controller of eq. (10) that step() runs.
   const ImpedanceController& controller() const { return controller_; }
 
   /// A state hovering in front of the object at rest, the reference on it: the rod points at

@@ -15,8 +15,10 @@ namespace amppi {
 template <class Object>
 class BulletPlant {
  public:
-  using World = InteractionWorld<Object>;
+  using World = InteractionWorld<Object>;  ///< DoorWorld or ValveWorld.
 
+  /// Builds the world from `params` and starts it at `start`. Throws std::invalid_argument for
+  /// invalid parameters.
   BulletPlant(const typename World::Params& params, const InteractionState& start)
       : world_(params) {
     world_.reset(start);
@@ -27,9 +29,11 @@ class BulletPlant {
   /// External force on the hook tip, in F_W, from now on.
   void set_disturbance(const Eigen::Vector3d& force) { disturbance_ = force; }
 
+  /// The AM's state.
   [[nodiscard]] const RigidBodyState& body() const { return world_.state().body; }
   /// The measured state: everything the world knows (the runtime sets the reference).
   [[nodiscard]] InteractionState estimate() const { return world_.state(); }
+  /// The plant's world, e.g. for its object or full state.
   [[nodiscard]] const World& world() const { return world_; }
 
  private:

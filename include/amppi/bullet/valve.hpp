@@ -164,6 +164,6 @@ class ValveBody {
 
 /// The valve world as an amppi Model (see InteractionWorld).
 using ValveWorld = InteractionWorld<bullet_detail::ValveBody>;
-using ValveWorldParams = ValveWorld::Params;
+using ValveWorldParams = ValveWorld::Params;  ///< The parameters of a ValveWorld.
 
 }  // namespace amppi

@@ -79,6 +79,8 @@ struct ImpedanceParams {
 /// to eq. (3) gives eq. (8) exactly.
 class ImpedanceController {
  public:
+  /// Precomputes the gains of eq. (10). Throws std::invalid_argument for invalid `params`
+  /// (ImpedanceParams::validate) or `body` (RigidBodyParams::validate).
   ImpedanceController(const RigidBodyParams& body = {},
                       const ImpedanceParams& params = ImpedanceParams::paper())
       : body_(body), params_(params) {
@@ -100,7 +102,9 @@ class ImpedanceController {
     if (params_.wrench_limit) limit_ = *params_.wrench_limit;
   }
 
+  /// The impedance parameters J_v, D_v, K_v.
   const ImpedanceParams& params() const { return params_; }
+  /// The rigid-body model of eqs. (3)-(4) whose parameters the controller assumes.
   const RigidBody& body() const { return body_; }
 
   /// q_e of eq. (9), [r_e; theta_e] in F_B.

@@ -21,6 +21,7 @@ struct ReferenceState {
   /// the reference body frame.
   Vector6d acceleration = Vector6d::Zero();
 
+  /// Whether every entry is finite.
   bool all_finite() const {
     return position.allFinite() && attitude.allFinite() && linear_velocity.allFinite() &&
            angular_velocity.allFinite() && acceleration.allFinite();

@@ -71,6 +71,7 @@ struct RigidBodyState {
 /// multiplied by Exp(.)).
 class RigidBody {
  public:
+  /// Throws std::invalid_argument for invalid parameters (RigidBodyParams::validate).
   explicit RigidBody(const RigidBodyParams& params = {}) : params_(params) {
     params_.validate();
     inertia_ = params_.inertia_diagonal;
@@ -78,6 +79,7 @@ class RigidBody {
     inverse_mass_ = 1.0 / params_.mass;
   }
 
+  /// The parameters given at construction.
   const RigidBodyParams& params() const { return params_; }
 
   /// C(t) t of eq. (4): [m omega x v; omega x (I omega)]. Eq. (4) as printed has [omega]_x

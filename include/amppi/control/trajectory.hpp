@@ -29,6 +29,7 @@ namespace amppi {
 /// is returned; after the last, its pose is held with zero twist and zero acceleration.
 class ReferenceTrajectory {
  public:
+  /// Removes every knot (keeps the capacity).
   void clear() {
     times_.clear();
     knots_.clear();
@@ -90,13 +91,18 @@ class ReferenceTrajectory {
     return out;
   }
 
+  /// Time of the first knot [s]; 0 when empty.
   double start_time() const { return times_.empty() ? 0.0 : times_.front(); }
+  /// Time of the last knot [s]; 0 when empty.
   double end_time() const { return times_.empty() ? 0.0 : times_.back(); }
+  /// Whether there are no knots.
   bool empty() const { return knots_.empty(); }
+  /// Number of knots.
   std::size_t size() const { return knots_.size(); }
 
   /// Knot i and its time, for inspection and logging.
   double time(std::size_t i) const { return times_.at(i); }
+  /// Knot i; throws std::out_of_range if i >= size().
   const ReferenceState& knot(std::size_t i) const { return knots_.at(i); }
 
  private:

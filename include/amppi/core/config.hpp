@@ -40,11 +40,12 @@ struct SolverConfig {
   /// Lower and upper input bounds; empty means unbounded. Sampled inputs are clamped and the
   /// noise is recomputed from the clamped input.
   Eigen::VectorXd input_min;
-  Eigen::VectorXd input_max;
+  Eigen::VectorXd input_max;  ///< Upper input bounds, as input_min.
   /// Input that fills the tail of the mean after a warm-start shift (and the initial mean);
   /// empty means zero.
   Eigen::VectorXd default_input;
 
+  /// How costs become weights; the paper's authors use range_normalized.
   Weighting weighting = Weighting::range_normalized;
   double lambda = 1.0;                ///< For Weighting::fixed_lambda (> 0).
   double inverse_temperature = 10.0;  ///< h, for Weighting::range_normalized (> 0).

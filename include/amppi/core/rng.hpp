@@ -22,10 +22,10 @@ namespace amppi {
 
 /// Identifies one random stream. Equal keys give equal streams on every machine and thread.
 struct StreamKey {
-  std::uint64_t seed = 0;
-  std::uint64_t update = 0;
-  std::uint64_t iteration = 0;
-  std::uint64_t rollout = 0;
+  std::uint64_t seed = 0;       ///< SolverConfig::seed.
+  std::uint64_t update = 0;     ///< Index of the solver update (Solver::updates()).
+  std::uint64_t iteration = 0;  ///< Iteration within the update.
+  std::uint64_t rollout = 0;    ///< Rollout slot k within the iteration.
 
   /// The 64-bit stream identifier: the four fields chained through a bijective mixer.
   [[nodiscard]] constexpr std::uint64_t hash() const noexcept {
@@ -45,8 +45,9 @@ struct StreamKey {
 /// solver's own cost. Element i depends only on (key, i): streams never depend on threads.
 class NormalStream {
  public:
-  static constexpr std::size_t lanes = 8;
+  static constexpr std::size_t lanes = 8;  ///< Generators stepped together.
 
+  /// Seeds the lanes from key.hash(); equal keys give equal streams.
   explicit NormalStream(const StreamKey& key) noexcept {
     std::uint64_t z = key.hash();
     for (std::size_t lane = 0; lane < lanes; ++lane) {

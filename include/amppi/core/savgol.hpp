@@ -21,6 +21,8 @@ class SavitzkyGolay {
  public:
   SavitzkyGolay() = default;
 
+  /// Precomputes the W x W fit coefficients. Throws std::invalid_argument unless `window` is odd
+  /// and positive and 0 <= `order` < `window`.
   SavitzkyGolay(int window, int order) : window_(window), order_(order) {
     if (window < 1 || window % 2 == 0) {
       throw std::invalid_argument("amppi::SavitzkyGolay: window = " + std::to_string(window) +
@@ -46,8 +48,9 @@ class SavitzkyGolay {
     coefficients_ = vandermonde * pinv;
   }
 
-  [[nodiscard]] int window() const noexcept { return window_; }
-  [[nodiscard]] int order() const noexcept { return order_; }
+  [[nodiscard]] int window() const noexcept { return window_; }  ///< Window W (points).
+  [[nodiscard]] int order() const noexcept { return order_; }    ///< Polynomial order p.
+  /// False for W = 1 (the default filter): smooth() then copies.
   [[nodiscard]] bool enabled() const noexcept { return window_ > 1; }
 
   /// Writes the smoothed sequence x into out[first, n), n = x.size() >= window; out has n

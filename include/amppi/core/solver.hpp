@@ -96,11 +96,11 @@ class Solver {
   static_assert(detail::check_cost<C, M>(), "amppi::Solver: the second argument is not a Cost");
 
  public:
-  using ModelType = M;
-  using CostType = C;
-  using State = typename M::State;
-  using Input = typename M::Input;
-  static constexpr int input_size = Input::RowsAtCompileTime;
+  using ModelType = M;              ///< The model rolled out.
+  using CostType = C;               ///< The cost of a rollout.
+  using State = typename M::State;  ///< The model's state.
+  using Input = typename M::Input;  ///< The model's input (fixed-size Eigen vector).
+  static constexpr int input_size = Input::RowsAtCompileTime;  ///< Dimension of Input.
 
   /// Throws std::invalid_argument for an invalid configuration (see SolverConfig::validate).
   Solver(const M& model, const C& cost, const SolverConfig& config)
@@ -226,14 +226,17 @@ class Solver {
   /// Number of cached rollouts per iteration (floor(caching_fraction K), leaving room for the
   /// noise-free and at least one sampled rollout).
   [[nodiscard]] std::size_t cache_size() const noexcept { return cache_size_; }
+  /// The configuration, as validated at construction.
   [[nodiscard]] const SolverConfig& config() const noexcept { return config_; }
 
   /// The cost that the next update copies into its rollouts.
   [[nodiscard]] const C& cost() const noexcept { return cost_; }
+  /// Replaces cost(); takes effect at the next update.
   void set_cost(const C& cost) { cost_ = cost; }
 
   /// Costs and normalised weights (summing to 1) of the last iteration's rollouts.
   [[nodiscard]] std::span<const double> costs() const noexcept { return costs_; }
+  /// Normalised weights of the last iteration's rollouts, indexed as costs().
   [[nodiscard]] std::span<const double> weights() const noexcept { return weights_; }
   /// Input sequence of rollout k of the last iteration.
   [[nodiscard]] std::span<const Input> sample_inputs(std::size_t k) const {

@@ -28,6 +28,7 @@ namespace amppi {
 /// One parallel_for at a time: the pool is not meant to be shared between callers.
 class ThreadPool {
  public:
+  /// Starts workers - 1 threads. Throws std::invalid_argument if `workers` < 1.
   explicit ThreadPool(int workers) : workers_(workers) {
     if (workers < 1) {
       throw std::invalid_argument("amppi::ThreadPool: workers = " + std::to_string(workers) +

@@ -22,10 +22,12 @@ namespace amppi {
 
 /// c_o = Q_o (o - o*)^2, eq. (18) with n_o = 1.
 struct ObjectCost {
+  /// Its name in a TermCost.
   static constexpr std::string_view name = "object";
   double reference = 0.0;  ///< o* [rad]
   double weight = 150.0;   ///< Q_o (Table II, door) [1/rad^2]
 
+  /// Eq. (18) at x, from x.object_angle.
   template <class State>
   double operator()(const State& x) const {
     const double e = x.object_angle - reference;
@@ -36,10 +38,12 @@ struct ObjectCost {
 /// c_d = 0 if d < d_min, else Q_d (d - d_min), eq. (19), with d = |r_EE - r_o| and r_o the
 /// closest point of the handle's bar axis (door) or of the rim's centre line (valve).
 struct DistanceCost {
+  /// Its name in a TermCost.
   static constexpr std::string_view name = "distance";
   double weight = 100.0;         ///< Q_d [1/m]
   double threshold = 0.03;       ///< d_min [m] (Table II, door)
 
+  /// Eq. (19) at x, from x.end_effector and x.object_point (F_W).
   template <class State>
   double operator()(const State& x) const {
     const double d = (x.end_effector - x.object_point).norm();
@@ -49,9 +53,11 @@ struct DistanceCost {
 
 /// c_f = Q_f f_i^T f_i, eq. (20), f_i the hook's contact force averaged over the last step.
 struct ForceCost {
+  /// Its name in a TermCost.
   static constexpr std::string_view name = "force";
   double weight = 1.0;  ///< Q_f [1/N^2]
 
+  /// Eq. (20) at x, from x.hook_force (F_W).
   template <class State>
   double operator()(const State& x) const {
     return weight * x.hook_force.squaredNorm();
@@ -62,9 +68,11 @@ struct ForceCost {
 /// surface normal (of its handle side) and the rod seen from the hook (hook -> body): 0 when the
 /// AM faces the door squarely; a rod pointing away from the door counts as gamma = pi/2.
 struct OrthogonalityCost {
+  /// Its name in a TermCost.
   static constexpr std::string_view name = "orthogonality";
   double weight = 100.0;  ///< Q_or
 
+  /// Eq. (21) at x, from x.object_normal and x.rod_direction (F_W).
   template <class State>
   double operator()(const State& x) const {
     const double cos_gamma = std::clamp(-x.object_normal.dot(x.rod_direction), 0.0, 1.0);
@@ -76,10 +84,12 @@ struct OrthogonalityCost {
 /// linearly to `weight` at zero clearance and beyond it below the floor:
 /// weight (1 - clearance / threshold).
 struct FloorCost {
+  /// Its name in a TermCost.
   static constexpr std::string_view name = "floor";
   double weight = 100.0;   ///< cost at zero clearance
   double threshold = 0.1;  ///< clearance below which it acts [m]
 
+  /// The floor cost at x, from x.floor_clearance.
   template <class State>
   double operator()(const State& x) const {
     return x.floor_clearance < threshold ? weight * (1.0 - x.floor_clearance / threshold) : 0.0;
@@ -90,9 +100,11 @@ struct FloorCost {
 /// `weight` for every step in which the platform or the rod touched the object, or the AM
 /// touched the floor.
 struct UnwantedContactCost {
+  /// Its name in a TermCost.
   static constexpr std::string_view name = "contact";
-  double weight = 10.0;
+  double weight = 10.0;  ///< cost of a step with unwanted contact
 
+  /// `weight` if x.unwanted_contact, else 0.
   template <class State>
   double operator()(const State& x) const {
     return x.unwanted_contact ? weight : 0.0;
@@ -105,9 +117,11 @@ struct UnwantedContactCost {
 /// small weight keeps it upright and leaves the yaw (which eq. (21) steers) and the slight roll
 /// the hook needs free. Default 0: the paper's cost.
 struct TiltCost {
+  /// Its name in a TermCost.
   static constexpr std::string_view name = "tilt";
   double weight = 0.0;  ///< Q_tilt [1/rad^2]
 
+  /// Q_tilt theta^2 at x, from x.body.attitude.
   template <class State>
   double operator()(const State& x) const {
     if (weight == 0.0) return 0.0;
@@ -155,6 +169,6 @@ class ValveCostFor : public TermCost<State, PoseCost, ObjectCost, DistanceCost, 
 
 /// The costs on the Bullet worlds' state.
 using DoorCost = DoorCostFor<InteractionState>;
-using ValveCost = ValveCostFor<InteractionState>;
+using ValveCost = ValveCostFor<InteractionState>;  ///< ValveCostFor on InteractionState.
 
 }  // namespace amppi

@@ -17,7 +17,7 @@ namespace amppi {
 /// A term for TermCost: it evaluates a RigidBodyState, or any state with a `body` member that is
 /// one (FreeFlightState and the Bullet models' states).
 struct PoseCost {
-  static constexpr std::string_view name = "pose";
+  static constexpr std::string_view name = "pose";  ///< Its name in a TermCost.
 
   Eigen::Vector3d goal_position = Eigen::Vector3d::Zero();      ///< r*, in F_W
   Eigen::Matrix3d goal_attitude = Eigen::Matrix3d::Identity();  ///< R*, body to world
@@ -38,7 +38,9 @@ struct PoseCost {
   double operator()(const Eigen::Vector3d& r, const Eigen::Matrix3d& r_b) const {
     return position_term(r) + attitude_term(r_b);
   }
+  /// Eq. (17) for the pose of x.
   double operator()(const RigidBodyState& x) const { return (*this)(x.position, x.attitude); }
+  /// Eq. (17) for the pose of x.body.
   template <class State>
   requires requires(const State& s) {
     { s.body } -> std::convertible_to<const RigidBodyState&>;

@@ -42,17 +42,18 @@ concept NamedCostTerm = std::copy_constructible<T> && requires {
 template <class State, NamedCostTerm... Terms>
 class TermCost {
  public:
-  static constexpr std::size_t size = sizeof...(Terms);
-  using Values = std::array<double, size>;
+  static constexpr std::size_t size = sizeof...(Terms);  ///< Number of terms.
+  using Values = std::array<double, size>;               ///< One value per term, in `names` order.
   /// The terms' names, in order.
   static constexpr std::array<std::string_view, size> names{std::string_view(Terms::name)...};
 
   TermCost() = default;
+  /// Takes the terms with their parameters; weights keep their defaults.
   explicit TermCost(Terms... terms) : terms_(std::move(terms)...) {}
 
   /// Weights of the terms at the stages (default 1) and at the terminal state (default 0).
   Values stage_weights = filled(1.0);
-  Values terminal_weights = filled(0.0);
+  Values terminal_weights = filled(0.0);  ///< Terminal weights (default 0), as stage_weights.
 
   /// Index of the term called `name`; throws std::invalid_argument if there is none.
   static constexpr std::size_t index(std::string_view name) {
@@ -74,14 +75,17 @@ class TermCost {
   T& term() {
     return std::get<T>(terms_);
   }
+  /// The term of type T, const.
   template <class T>
   const T& term() const {
     return std::get<T>(terms_);
   }
+  /// The I-th term.
   template <std::size_t I>
   auto& term() {
     return std::get<I>(terms_);
   }
+  /// The I-th term, const.
   template <std::size_t I>
   const auto& term() const {
     return std::get<I>(terms_);

@@ -17,17 +17,20 @@ struct FreeFlightState {
   RigidBodyState body;       ///< x: the AM
   ReferenceState reference;  ///< x_r: what the impedance controller tracks
 
+  /// Whether every entry is finite (the solver drops rollouts whose state is not).
   bool all_finite() const { return body.all_finite() && reference.all_finite(); }
 };
 
+/// Parameters of FreeFlightModel: the body, the impedance controller and its rate.
 struct FreeFlightParams {
-  RigidBodyParams body;
+  RigidBodyParams body;  ///< Mass, inertia, gravity of the AM (Table I).
   /// Note: J_v is not derived from `body`; use ImpedanceParams::paper(body) for J_v = J.
   ImpedanceParams impedance = ImpedanceParams::paper();
   /// Controller periods per planner step: the wrench is recomputed (and held) this many times in
   /// one step(). 15 ms / 4 = 3.75 ms, close to the paper's r_c = 250 Hz.
   int controller_substeps = 4;
 
+  /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
     body.validate();
     impedance.validate();
@@ -44,9 +47,12 @@ struct FreeFlightParams {
 /// An optional constant external wrench (in F_B) acts on the body; the controller does not know it.
 class FreeFlightModel {
  public:
+  /// x~ = [x, x_r] of eq. (14).
   using State = FreeFlightState;
   using Input = Vector6d;  ///< a_r = [linear in F_W; angular in the reference body frame]
 
+  /// Throws std::invalid_argument for invalid parameters (FreeFlightParams::validate).
+  /// The state starts at rest at the origin, reference alike.
   explicit FreeFlightModel(const FreeFlightParams& params = {})
       : params_((params.validate(), params)),
         body_(params.body),
@@ -70,6 +76,7 @@ class FreeFlightModel {
     }
   }
 
+  /// The current state x~.
   const State& state() const { return state_; }
 
   /// The command wrench of the last controller period, [force; torque] in F_B.
@@ -79,8 +86,11 @@ class FreeFlightModel {
   /// controller does not estimate); zero by default.
   void set_external_wrench(const Vector6d& w_ext) { external_wrench_ = w_ext; }
 
+  /// The parameters given at construction.
   const FreeFlightParams& params() const { return params_; }
+  /// The impedance controller of eq. (10) run in every controller period.
   const ImpedanceController& controller() const { return controller_; }
+  /// The rigid body of eqs. (1)-(4) that step() integrates.
   const RigidBody& body() const { return body_; }
 
  private:

@@ -15,13 +15,15 @@ namespace amppi {
 /// Q_v |v|^2 + Q_omega |omega|^2 on the AM's twist (F_B): makes "at the goal" mean "at rest at
 /// the goal" within the horizon, so the plan brakes in time instead of overshooting.
 struct TwistCost {
-  static constexpr std::string_view name = "twist";
-  double linear_weight = 1.0;
-  double angular_weight = 0.5;
+  static constexpr std::string_view name = "twist";  ///< Its name in a TermCost.
+  double linear_weight = 1.0;                        ///< Q_v, the weight of |v|^2
+  double angular_weight = 0.5;                       ///< Q_omega, the weight of |omega|^2
+  /// The cost of x's twist.
   double operator()(const RigidBodyState& x) const {
     return linear_weight * x.linear_velocity.squaredNorm() +
            angular_weight * x.angular_velocity.squaredNorm();
   }
+  /// The cost of x.body's twist.
   template <class State>
   requires requires(const State& s) {
     { s.body } -> std::convertible_to<const RigidBodyState&>;
@@ -31,8 +33,9 @@ struct TwistCost {
 
 /// sum_i q_i a_r,i^2: a stage-only penalty on the sampled reference acceleration.
 struct ReferenceAccelerationCost {
-  static constexpr std::string_view name = "reference_acceleration";
-  Vector6d weights = Vector6d::Zero();
+  static constexpr std::string_view name = "reference_acceleration";  ///< Its name in a TermCost.
+  Vector6d weights = Vector6d::Zero();  ///< q_i, one per entry of a_r; zero (off) by default.
+  /// The stage cost of the input a_r (x and t unused).
   template <class State>
   double operator()(const State& /*x*/, const Vector6d& a_r, double /*t*/) const {
     return weights.dot(a_r.cwiseAbs2());
@@ -47,6 +50,8 @@ class FreeFlightCost
  public:
   FreeFlightCost() : FreeFlightCost(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity()) {}
 
+  /// Goal pose q* = (goal_position in F_W, goal_attitude body to world); `terminal_weight` is
+  /// the terminal weight of the pose and twist terms.
   FreeFlightCost(const Eigen::Vector3d& goal_position, const Eigen::Matrix3d& goal_attitude,
                  double terminal_weight = 10.0) {
     set_goal(goal_position, goal_attitude);
@@ -60,10 +65,15 @@ class FreeFlightCost
     pose().goal_attitude = goal_attitude;
   }
 
+  /// The "pose" term.
   PoseCost& pose() { return term<PoseCost>(); }
+  /// The "pose" term, const.
   const PoseCost& pose() const { return term<PoseCost>(); }
+  /// The "twist" term.
   TwistCost& twist() { return term<TwistCost>(); }
+  /// The "twist" term, const.
   const TwistCost& twist() const { return term<TwistCost>(); }
+  /// The "reference_acceleration" term.
   ReferenceAccelerationCost& reference_acceleration() { return term<ReferenceAccelerationCost>(); }
 };
 

@@ -11,8 +11,11 @@
 
 namespace amppi::runtime {
 
+/// Task phase of section IV-E, in order: approach the object, interact with it, retreat from
+/// it, done (final; no further transitions).
 enum class Mode { approach, interaction, retreat, done };
 
+/// The mode's name: "approach", "interaction", "retreat" or "done".
 [[nodiscard]] constexpr std::string_view to_string(Mode m) {
   switch (m) {
     case Mode::approach: return "approach";
@@ -28,16 +31,19 @@ enum class Mode { approach, interaction, retreat, done };
 /// `max_time` at the latest (a timeout).
 template <class State>
 struct ModeRule {
-  double min_time = 0.0;
-  double max_time = std::numeric_limits<double>::infinity();
-  double hold_time = 0.0;
+  double min_time = 0.0;  ///< Time in the mode before the criterion counts [s].
+  double max_time = std::numeric_limits<double>::infinity();  ///< Mode's duration or timeout [s].
+  double hold_time = 0.0;  ///< How long the criterion must hold without a break [s].
   std::function<bool(const State&, double t)> criterion;  ///< empty: by time only
 };
 
 /// A recorded mode change.
 struct Transition {
+  /// When it happened [s].
   double time = 0.0;
+  /// The mode left.
   Mode from = Mode::approach;
+  /// The mode entered.
   Mode to = Mode::approach;
   std::string reason;  ///< "time", "criterion" or "timeout"
 };
@@ -47,11 +53,15 @@ template <class State>
 class ModeMachine {
  public:
   ModeMachine() = default;
+  /// Rules that end approach, interaction and retreat. Starts in Mode::approach at t = 0.
   ModeMachine(ModeRule<State> approach, ModeRule<State> interaction, ModeRule<State> retreat)
       : rules_{std::move(approach), std::move(interaction), std::move(retreat)} {}
 
+  /// The current mode.
   [[nodiscard]] Mode mode() const noexcept { return mode_; }
+  /// Time the current mode was entered [s].
   [[nodiscard]] double entered_at() const noexcept { return entered_; }
+  /// Every mode change so far, in order.
   [[nodiscard]] const std::vector<Transition>& transitions() const noexcept { return log_; }
   /// Time the machine entered `m` (NaN if it never did).
   [[nodiscard]] double entered(Mode m) const {

@@ -42,9 +42,10 @@ struct Plan {
 template <ReferenceModel M, class C>
 class Planner {
  public:
-  using State = typename M::State;
-  using Input = typename M::Input;
+  using State = typename M::State;  ///< The model's state x~, holding x_r.
+  using Input = typename M::Input;  ///< The model's input a_r.
 
+  /// Builds the solver; throws std::invalid_argument for an invalid `config`.
   Planner(const M& model, const C& cost, const SolverConfig& config)
       : solver_(model, cost, config) {}
 
@@ -88,8 +89,11 @@ class Planner {
     solver_.warm_start(executing.start_time, executing.inputs);
   }
 
+  /// The underlying MPPI solver.
   [[nodiscard]] Solver<M, C>& solver() noexcept { return solver_; }
+  /// The underlying MPPI solver, const.
   [[nodiscard]] const Solver<M, C>& solver() const noexcept { return solver_; }
+  /// The planner step SolverConfig::dt [s].
   [[nodiscard]] double dt() const noexcept { return solver_.config().dt; }
 
  private:

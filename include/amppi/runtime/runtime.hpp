@@ -31,9 +31,9 @@ namespace amppi::runtime {
 
 /// A force on the end-effector over [start, end), in F_W (the paper's stick, Fig. 8).
 struct Disturbance {
-  double start = 0.0;
-  double end = 0.0;
-  Eigen::Vector3d force = Eigen::Vector3d::Zero();
+  double start = 0.0;                               ///< Onset [s].
+  double end = 0.0;                                 ///< End, exclusive [s].
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();  ///< Force in F_W [N].
 };
 
 /// How long an optimization takes on the simulated clock.
@@ -42,9 +42,13 @@ enum class Latency {
   measured,  ///< the update's measured wall-clock time times latency_scale
 };
 
+/// Settings of a Runtime run: rates, latency model, estimate noise, disturbances.
 struct RuntimeConfig {
+  /// Release, controller and plant rates.
   Rates rates;
   double duration = 10.0;  ///< [s] of simulated or real time
+  /// How long an optimization takes on the simulated clock; Latency::fixed also makes the
+  /// expected latency fixed_latency when a plan's release is chosen.
   Latency latency = Latency::fixed;
   double fixed_latency = 0.05;  ///< [s], for Latency::fixed
   double latency_scale = 1.0;   ///< for Latency::measured (e.g. 2: a computer half as fast)
@@ -54,9 +58,11 @@ struct RuntimeConfig {
   /// Standard deviations of the state-estimate noise: position [m], attitude [rad], linear
   /// and angular velocity [m/s, rad/s]. The planner and controller see the noisy estimate.
   double position_noise = 0.0;
-  double attitude_noise = 0.0;
-  double velocity_noise = 0.0;
+  double attitude_noise = 0.0;  ///< [rad], a rotation vector in F_B: R_B Exp(noise).
+  double velocity_noise = 0.0;  ///< [m/s] on v and [rad/s] on omega, both in F_B.
+  /// Seed of the estimate noise.
   std::uint64_t noise_seed = 1;
+  /// Forces on the end-effector; overlapping ones add up.
   std::vector<Disturbance> disturbances;
   bool stop_when_done = true;  ///< end the run when the mode machine reaches Mode::done
   /// Simulated clock: if set, the latency of plan `sequence` is latency_function(sequence,
@@ -102,41 +108,53 @@ enum class PlanOutcome {
   late,        ///< ready after its release time: discarded, the controller kept the last one
 };
 
+/// A finished plan and what became of it (Runtime::on_plan).
 struct PlanRecord {
-  std::uint64_t sequence = 0;
+  std::uint64_t sequence = 0;         ///< Plan::sequence, 1 for the first update
   double start_time = 0.0;            ///< t0 of the update
   double ready_time = 0.0;            ///< when it was available (start + latency)
   double release_time = 0.0;          ///< the release it was held for
   double optimization_seconds = 0.0;  ///< measured wall-clock time of the update
-  double cost = 0.0;
+  double cost = 0.0;                  ///< cost of the optimal rollout
+  /// Released, superseded or late.
   PlanOutcome outcome = PlanOutcome::released;
 };
 
+/// A plan handed to the controller (Runtime::on_release).
 struct ReleaseRecord {
-  double time = 0.0;
+  double time = 0.0;           ///< release time [s]
   std::uint64_t sequence = 0;  ///< the plan released
   /// Jump of the reference at the release: |r_r,new - r_r,old| [m] and the angle between the
   /// attitudes [rad]. Zero up to rounding when the hold window did its job.
   double position_jump = 0.0;
-  double attitude_jump = 0.0;
+  double attitude_jump = 0.0;  ///< angle between the attitudes [rad], as above
 };
 
 /// One controller period.
 template <class State>
 struct TickRecord {
+  /// Time of the period [s].
   double time = 0.0;
+  /// The mode after this period's mode-machine update.
   Mode mode = Mode::approach;
   const State& estimate;             ///< what the controller and planner see (noisy)
   const ReferenceState& reference;   ///< x_r the controller tracks now
   const Vector6d& wrench;            ///< w_c, F_B
+  /// Whether a disturbance acted over the last plant tick.
   bool disturbed = false;
 };
 
+/// Counts and extremes of a whole run (Runtime::simulate, Runtime::run_realtime).
 struct RunSummary {
+  /// Time of the last controller period [s].
   double end_time = 0.0;
+  /// Plans whose optimization finished.
   int plans = 0;
+  /// Plans released to the controller.
   int released = 0;
+  /// Plans replaced by a newer plan for the same release.
   int superseded = 0;
+  /// Plans ready after their release time, discarded.
   int late = 0;
   std::vector<double> release_times;        ///< times trajectories were released
   std::vector<double> optimization_seconds; ///< per plan, measured
@@ -158,14 +176,17 @@ struct RunSummary {
 template <ReferenceModel M, class C, Plant<typename M::State> P>
 class Runtime {
  public:
-  using State = typename M::State;
+  using State = typename M::State;  ///< The planner model's state.
   /// The cost for the planner in `mode` at time t, given the estimate: references that move
   /// (a valve's advancing o*) or switch on the state (alternating o* once reached) live here.
   /// Called in every controller period, after the mode machine.
   using CostForMode = std::function<C(Mode mode, double t, const State& estimate)>;
 
+  /// Called every controller period; the record's references are valid during the call only.
   std::function<void(const TickRecord<State>&)> on_tick;
+  /// Called when a plan is released, superseded or found late.
   std::function<void(const PlanRecord&)> on_plan;
+  /// Called at every release, after on_plan.
   std::function<void(const ReleaseRecord&)> on_release;
 
   /// Throws std::invalid_argument for a bad configuration, or a planner dt that is not a whole
@@ -291,6 +312,7 @@ class Runtime {
     return summary_;
   }
 
+  /// The configuration, as validated at construction.
   [[nodiscard]] const RuntimeConfig& config() const noexcept { return config_; }
   /// The trajectory the controller executes now.
   [[nodiscard]] const Plan<M>& executing() const noexcept { return executing_; }

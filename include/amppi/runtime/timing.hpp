@@ -31,9 +31,11 @@ struct Rates {
     }
   }
 
-  /// Plant ticks per controller period and per release period.
+  /// Plant ticks per controller period.
   [[nodiscard]] std::int64_t controller_ticks() const { return ticks(plant / controller); }
+  /// Plant ticks per release period.
   [[nodiscard]] std::int64_t release_ticks() const { return ticks(plant / release); }
+  /// The plant period [s].
   [[nodiscard]] double tick() const { return 1.0 / plant; }
 
   /// Plant ticks in `seconds`, which must be a whole number of them (to 1e-9); else throws
