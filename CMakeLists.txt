@@ -11,6 +11,8 @@ option(AMPPI_BUILD_EXAMPLES "Build amppi's examples" ${PROJECT_IS_TOP_LEVEL})
 option(AMPPI_BUILD_BENCHMARKS "Build amppi's benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(AMPPI_WITH_BULLET "Provide the amppi::bullet component (needs Bullet 3.24, double precision)" ON)
 option(AMPPI_WARNINGS_AS_ERRORS "Treat warnings as errors in amppi's own targets" OFF)
+set(AMPPI_ARCH "" CACHE STRING
+    "If set, amppi's own tests, examples and benchmarks are built with -march=<value> (e.g. x86-64-v3)")
 
 if(NOT TARGET Eigen3::Eigen)
   find_package(Eigen3 3.4 REQUIRED NO_MODULE)
