@@ -23,8 +23,22 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
         count0_(compound(a).getNumChildShapes()),
         count1_(compound(b).getNumChildShapes()) {
     slots_.resize(count0_ * count1_, nullptr);
+    // Compound a's children in its own frame: fixed.
+    const btCompoundShape& shape0 = compound(a);
+    min0_.resize(count0_, btVector3(0.0, 0.0, 0.0));
+    max0_.resize(count0_, btVector3(0.0, 0.0, 0.0));
+    for (int i = 0; i < count0_; ++i) {
+      shape0.getChildShape(i)->getAabb(shape0.getChildTransform(i), min0_[i], max0_[i]);
+      if (i == 0) {
+        all_min0_ = min0_[i];
+        all_max0_ = max0_[i];
+      }
+      all_min0_.setMin(min0_[i]);
+      all_max0_.setMax(max0_[i]);
+    }
     min1_.resize(count1_, btVector3(0.0, 0.0, 0.0));
     max1_.resize(count1_, btVector3(0.0, 0.0, 0.0));
+    near1_.resize(count1_, false);
     scratch_.reserve(4);
   }
   CompoundPairAlgorithm(const CompoundPairAlgorithm&) = delete;
@@ -48,15 +62,14 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
     const btTransform b_in_a = a->getWorldTransform().inverseTimes(b->getWorldTransform());
     for (int j = 0; j < count1_; ++j) {
       shape1.getChildShape(j)->getAabb(b_in_a * shape1.getChildTransform(j), min1_[j], max1_[j]);
+      near1_[j] = TestAabbAgainstAabb2(all_min0_, all_max0_, min1_[j], max1_[j]);
     }
     const btCollisionObjectWrapper* saved0 = out->getBody0Wrap();
     const btCollisionObjectWrapper* saved1 = out->getBody1Wrap();
     for (int i = 0; i < count0_; ++i) {
-      btVector3 min0, max0;
-      shape0.getChildShape(i)->getAabb(shape0.getChildTransform(i), min0, max0);
       for (int j = 0; j < count1_; ++j) {
         btCollisionAlgorithm*& slot = slots_[i * count1_ + j];
-        if (!TestAabbAgainstAabb2(min0, max0, min1_[j], max1_[j])) {
+        if (!near1_[j] || !TestAabbAgainstAabb2(min0_[i], max0_[i], min1_[j], max1_[j])) {
           if (slot) drop_contacts(*slot);
           continue;
         }
@@ -115,7 +128,9 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
 
   int count0_, count1_;
   btAlignedObjectArray<btCollisionAlgorithm*> slots_;
-  btAlignedObjectArray<btVector3> min1_, max1_;
+  btAlignedObjectArray<btVector3> min0_, max0_, min1_, max1_;  // child boxes in a's frame
+  btVector3 all_min0_{0.0, 0.0, 0.0}, all_max0_{0.0, 0.0, 0.0};  // all of a's children
+  btAlignedObjectArray<bool> near1_;                             // b's child meets that box
   btManifoldArray scratch_;
 };
 
