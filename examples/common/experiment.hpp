@@ -14,6 +14,7 @@
 #include <Eigen/Geometry>
 
 #include "amppi/bullet/plant.hpp"
+#include "amppi/costs/interaction.hpp"
 #include "amppi/runtime/runtime.hpp"
 #include "cli.hpp"
 #include "config.hpp"
@@ -76,6 +77,44 @@ inline std::string sibling(const std::string& csv, const std::string& suffix) {
 }
 
 }  // namespace detail
+
+/// The free-flight column of Table II (approach and retreat), and the force weight that we
+/// keep on in free flight: a cost that sees only the body cannot see the reference wind up
+/// while the hook presses on something, so without it the pressing force grows unbounded.
+struct FreeFlightWeights {
+  double q_pos = 20.0;     ///< Q_pos
+  double q_att = 10.0;     ///< Q_att
+  double terminal = 10.0;  ///< terminal weight of the pose term
+  double q_f = 1.0;        ///< Q_f (Table II: 0)
+};
+
+inline FreeFlightWeights read_free_flight_weights(Config& c) {
+  FreeFlightWeights w;
+  w.q_pos = c.get<double>("weights.free_flight.Q_pos", w.q_pos, non_negative());
+  w.q_att = c.get<double>("weights.free_flight.Q_att", w.q_att, non_negative());
+  w.terminal = c.get<double>("weights.free_flight.terminal", w.terminal, non_negative());
+  w.q_f = c.get<double>("weights.free_flight.Q_f", w.q_f, non_negative());
+  return w;
+}
+
+/// `interaction` turned into the free-flight cost towards `goal`: only the pose, force,
+/// floor and contact terms, with the free-flight weights.
+template <class Cost>
+Cost free_flight_cost(Cost cost, const InteractionState& goal, const FreeFlightWeights& w) {
+  for (auto& weight : cost.stage_weights) weight = 0.0;
+  for (auto& weight : cost.terminal_weights) weight = 0.0;
+  cost.set_weight("pose", 1.0, w.terminal);
+  cost.set_weight("force", 1.0);
+  cost.set_weight("floor", 1.0);
+  cost.set_weight("contact", 1.0);
+  cost.template term<ForceCost>().weight = w.q_f;
+  auto& pose = cost.template term<PoseCost>();
+  pose.position_weight = w.q_pos;
+  pose.attitude_weight = w.q_att;
+  pose.goal_position = goal.body.position;
+  pose.goal_attitude = goal.body.attitude;
+  return cost;
+}
 
 /// Runs `task`; writes options.output (per controller period, every `log_every`-th), its
 /// _plans.csv and _meta.json; returns the record.

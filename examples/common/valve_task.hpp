@@ -41,9 +41,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   const double retreat_distance = c.get<double>("task.retreat_height", 0.3, positive());
   const double approach_max = c.get<double>("task.approach_max_time", 8.0, positive());
   const double retreat_max = c.get<double>("task.retreat_max_time", 6.0, positive());
-  const double q_pos = c.get<double>("weights.free_flight.Q_pos", 20.0, non_negative());
-  const double q_att = c.get<double>("weights.free_flight.Q_att", 10.0, non_negative());
-  const double terminal = c.get<double>("weights.free_flight.terminal", 10.0, non_negative());
+  const FreeFlightWeights free_weights = read_free_flight_weights(c);
 
   ValveCost interaction_cost;
   auto& pose = interaction_cost.term<PoseCost>();
@@ -90,17 +88,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   pose.goal_attitude = approach.body.attitude;  // level: Q_att keeps the AM upright
 
   const auto free_flight = [=](const InteractionState& goal) {
-    ValveCost cost = interaction_cost;
-    for (auto& wgt : cost.stage_weights) wgt = 0.0;
-    cost.set_weight("pose", 1.0, terminal);
-    cost.set_weight("floor", 1.0);
-    cost.set_weight("contact", 1.0);
-    cost.set_weight("force", 1.0);  // no pressing in free flight (see examples/door)
-    cost.term<PoseCost>().position_weight = q_pos;
-    cost.term<PoseCost>().attitude_weight = q_att;
-    cost.term<PoseCost>().goal_position = goal.body.position;
-    cost.term<PoseCost>().goal_attitude = goal.body.attitude;
-    return cost;
+    return free_flight_cost(interaction_cost, goal, free_weights);
   };
   const ValveCost approach_cost = free_flight(approach);
   const ValveCost retreat_cost = free_flight(retreat);

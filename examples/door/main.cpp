@@ -51,14 +51,7 @@ DoorScenario make_scenario(Config& c) {
   const double retreat_max = c.get<double>("task.retreat_max_time", 8.0, positive());
 
   // Weights (Table II); approach and retreat use the free-flight column.
-  const double q_pos = c.get<double>("weights.free_flight.Q_pos", 20.0, non_negative());
-  const double q_att = c.get<double>("weights.free_flight.Q_att", 10.0, non_negative());
-  const double terminal = c.get<double>("weights.free_flight.terminal", 10.0, non_negative());
-  // Table II has Q_f = 0 in free flight. But a cost that sees only the body cannot see the
-  // reference wind up while the hook presses on something: the planner's rollouts are all
-  // alike then, and the pressing force grows without bound. Any contact force is unwanted in
-  // free flight, so we keep the force term on there.
-  const double free_q_f = c.get<double>("weights.free_flight.Q_f", 1.0, non_negative());
+  const FreeFlightWeights free_weights = read_free_flight_weights(c);
   DoorCost interaction;
   auto& pose = interaction.term<PoseCost>();
   pose.position_weight = c.get<double>("weights.door.Q_pos", 0.0, non_negative());
@@ -104,19 +97,7 @@ DoorScenario make_scenario(Config& c) {
   s.task.start = start;
 
   const auto free_flight = [=](const InteractionState& goal) {
-    DoorCost cost = interaction;
-    for (auto& wgt : cost.stage_weights) wgt = 0.0;
-    cost.set_weight("pose", 1.0, terminal);
-    cost.set_weight("floor", 1.0);
-    cost.set_weight("contact", 1.0);
-    cost.set_weight("force", 1.0);
-    cost.term<ForceCost>().weight = free_q_f;
-    cost.set_weight("tilt", 0.0);
-    cost.term<PoseCost>().position_weight = q_pos;
-    cost.term<PoseCost>().attitude_weight = q_att;
-    cost.term<PoseCost>().goal_position = goal.body.position;
-    cost.term<PoseCost>().goal_attitude = goal.body.attitude;
-    return cost;
+    return free_flight_cost(interaction, goal, free_weights);
   };
   const DoorCost over_gap_cost = free_flight(over_gap);
   const DoorCost approach_cost = free_flight(approach);

@@ -177,13 +177,7 @@ class InteractionWorld {
       s.manipulator.get_state(state_.body);
       ReferenceIntegrator::step(state_.reference, a_r, h_c);
     }
-    state_.object_angle = s.object.angle();
-    state_.object_rate = s.object.rate();
-    state_.hook_force = to_eigen(tally.hook_impulse) / dt;
-    state_.hook_contact = tally.hook_contact;
-    state_.unwanted_contact = tally.unwanted_contact;
-    update_geometry();
-    if (!state_.all_finite()) break_down();
+    read_back(tally, dt);
   }
 
   /// The current state x~.
@@ -219,13 +213,7 @@ class InteractionWorld {
     Tally tally;
     s.substep(w_c, h, tally);
     s.manipulator.get_state(state_.body);
-    state_.object_angle = s.object.angle();
-    state_.object_rate = s.object.rate();
-    state_.hook_force = to_eigen(tally.hook_impulse) / h;
-    state_.hook_contact = tally.hook_contact;
-    state_.unwanted_contact = tally.unwanted_contact;
-    update_geometry();
-    if (!state_.all_finite()) break_down();
+    read_back(tally, h);
   }
 
   /// Raw physics, for benchmarks and tests: `steps` Bullet steps of h with the wrench w
@@ -340,6 +328,19 @@ class InteractionWorld {
   static Eigen::Vector3d to_eigen(const btVector3& v) { return bullet_detail::to_eigen(v); }
 
   /// The derived fields of the state, from the body pose and the object.
+  /// After the Bullet steps of `duration`: the object's state, the hook's average contact
+  /// force and the contact flags into state_, then the derived geometry.
+  void read_back(const Tally& tally, double duration) {
+    const Scene& s = *scene_;
+    state_.object_angle = s.object.angle();
+    state_.object_rate = s.object.rate();
+    state_.hook_force = to_eigen(tally.hook_impulse) / duration;
+    state_.hook_contact = tally.hook_contact;
+    state_.unwanted_contact = tally.unwanted_contact;
+    update_geometry();
+    if (!state_.all_finite()) break_down();
+  }
+
   void update_geometry() {
     const AerialManipulatorGeometry& g = params_.geometry;
     const Eigen::Matrix3d& r_b = state_.body.attitude;
