@@ -6,11 +6,14 @@ cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
 out=${1:-results}
 mkdir -p "$out"
-cmake --preset release -DAMPPI_BUILD_TESTS=OFF -DAMPPI_BUILD_BENCHMARKS=OFF
-cmake --build --preset release -j "$(nproc)"
+# Its own build folder, so that this never switches the test build's options off.
+build=build/examples
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DAMPPI_BUILD_TESTS=OFF \
+      -DAMPPI_BUILD_BENCHMARKS=OFF -DAMPPI_BUILD_DOCS=OFF
+cmake --build "$build" -j "$(nproc)"
 status=0
 for example in free_flight door valve valve_disturbance; do
-  exe=build/release/examples/$example/amppi_$example
+  exe=$build/examples/$example/amppi_$example
   if [ -x "$exe" ]; then
     echo "== $example"
     "$exe" --output "$out/$example.csv" || status=1
