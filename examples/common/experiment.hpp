@@ -78,6 +78,23 @@ inline std::string sibling(const std::string& csv, const std::string& suffix) {
 
 }  // namespace detail
 
+/// The contact settings both tasks read: physics.contact_friction and physics.substeps.
+inline void read_physics(Config& c, BulletSettings& physics) {
+  physics.contact_friction =
+      c.get<double>("physics.contact_friction", physics.contact_friction, non_negative());
+  physics.physics_substeps = c.get<int>("physics.substeps", physics.physics_substeps, at_least(1));
+}
+
+/// `level` (a level hover state, rod along x_B) moved so that the hook tip is at `tip`, with
+/// the reference on it.
+inline InteractionState with_hook_at(InteractionState level, const AerialManipulatorGeometry& g,
+                                     const Eigen::Vector3d& tip) {
+  const Eigen::Vector3d rod = level.body.attitude.col(0);
+  level.body.position = tip - g.rod_length * rod + g.hook_length * Eigen::Vector3d::UnitZ();
+  level.reference.position = level.body.position;
+  return level;
+}
+
 /// The free-flight column of Table II (approach and retreat), and the force weight that we
 /// keep on in free flight: a cost that sees only the body cannot see the reference wind up
 /// while the hook presses on something, so without it the pressing force grows unbounded.

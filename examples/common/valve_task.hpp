@@ -32,9 +32,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   // Q_f = 1 a valve that needs 3 N to turn costs the planner more than turning it gains.
   w.object.friction = c.get<double>("valve.friction", 0.05, non_negative());
   w.object.damping = c.get<double>("valve.damping", w.object.damping, non_negative());
-  w.physics.contact_friction =
-      c.get<double>("physics.contact_friction", w.physics.contact_friction, non_negative());
-  w.physics.physics_substeps = c.get<int>("physics.substeps", w.physics.physics_substeps, at_least(1));
+  read_physics(c, w.physics);
   c.validated("valve", [&] { w.validate(); });
 
   const double start_distance = c.get<double>("task.start_height", 0.4, positive());
@@ -63,12 +61,9 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   const double insert_radius = c.get<double>("task.insert_radius", 0.065, positive());
   const double insert_depth = c.get<double>("task.insert_depth", 0.0, Range{-0.02, 0.05});
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  const InteractionState level = probe.hover_state(0.0);  // level, rod along x_V
   const auto hook_at = [&](const Eigen::Vector3d& tip) {
-    InteractionState x = probe.hover_state(0.0);  // level, rod along x_V
-    const Eigen::Vector3d rod = x.body.attitude.col(0);
-    x.body.position = tip - w.geometry.rod_length * rod + w.geometry.hook_length * up;
-    x.reference.position = x.body.position;
-    return x;
+    return with_hook_at(level, w.geometry, tip);
   };
   const Eigen::Vector3d x_v(std::cos(w.object.heading), std::sin(w.object.heading), 0.0);
   const Eigen::Vector3d inside = w.object.centre - insert_radius * x_v + insert_depth * up;

@@ -37,9 +37,7 @@ DoorScenario make_scenario(Config& c) {
   w.object.hinge_friction = c.get<double>("door.hinge_friction", w.object.hinge_friction, non_negative());
   w.object.hinge_damping = c.get<double>("door.hinge_damping", w.object.hinge_damping, non_negative());
   w.object.mass = c.get<double>("door.mass", w.object.mass, positive());
-  w.physics.contact_friction =
-      c.get<double>("physics.contact_friction", w.physics.contact_friction, non_negative());
-  w.physics.physics_substeps = c.get<int>("physics.substeps", w.physics.physics_substeps, at_least(1));
+  read_physics(c, w.physics);
   c.validated("door", [&] { w.validate(); });
 
   const double start_distance = c.get<double>("task.start_distance", 0.6, positive());
@@ -82,12 +80,9 @@ DoorScenario make_scenario(Config& c) {
       w.object.handle_radius + 0.5 * (w.object.handle_standoff - w.object.handle_radius);
   const Eigen::Vector3d gap = door.handle_top() - to_gap * normal;
   const Eigen::Vector3d gap_top = gap + above * up;
+  const InteractionState level = probe.hover_state(0.0);  // level, rod along -normal
   const auto hook_at = [&](const Eigen::Vector3d& tip) {
-    InteractionState x = probe.hover_state(0.0);  // level, rod along -normal
-    const Eigen::Vector3d rod = x.body.attitude.col(0);
-    x.body.position = tip - w.geometry.rod_length * rod + w.geometry.hook_length * up;
-    x.reference.position = x.body.position;
-    return x;
+    return with_hook_at(level, w.geometry, tip);
   };
   const InteractionState start = hook_at(gap_top + start_distance * normal);
   // Two waypoints: over the gap, then down into it (the hook's top stays above the top leg).
