@@ -4,7 +4,9 @@
 // 2 cores).
 #include <benchmark/benchmark.h>
 
+#include <array>
 #include <cmath>
+#include <cstdint>
 
 #include "amppi/control/impedance.hpp"
 #include "amppi/control/rigid_body.hpp"
@@ -86,6 +88,33 @@ void BM_FreeFlightStep(benchmark::State& state) {
 }
 BENCHMARK(BM_FreeFlightStep)->Arg(4)->Arg(2)->Arg(1);
 
+/// FreeFlightModel::Batch: one planner step of Batch::lanes rollouts at once (4 controller
+/// periods); ns_per_step is per rollout-step, comparable with BM_FreeFlightStep/4.
+void BM_FreeFlightBatchStep(benchmark::State& state) {
+  using Batch = amppi::FreeFlightModel::Batch;
+  const amppi::FreeFlightModel model;
+  Batch batch(model);
+  const amppi::FreeFlightState x0 = moving_state();
+  std::array<Vector6d, Batch::lanes> a;
+  std::array<const Vector6d*, Batch::lanes> u;
+  for (std::size_t l = 0; l < a.size(); ++l) {
+    a[l] << 0.2, -0.1 * static_cast<double>(l), 0.05, 0.1, 0.0, -0.2;
+    u[l] = &a[l];
+  }
+  std::int64_t steps = 0;
+  for (auto _ : state) {
+    if (steps % 66 == 0) batch.reset(x0);
+    batch.step(u, 0.015);
+    benchmark::ClobberMemory();
+    ++steps;
+  }
+  state.counters["lanes"] = Batch::lanes;
+  state.counters["ns_per_step"] =
+      benchmark::Counter(static_cast<double>(steps * Batch::lanes),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_FreeFlightBatchStep);
+
 void BM_FreeFlightCostStage(benchmark::State& state) {
   const amppi::FreeFlightCost cost(Vector3d(2, 0, 1), amppi::so3::exp(Vector3d(0, 0, M_PI / 2)));
   const amppi::FreeFlightState x = moving_state();
@@ -100,7 +129,7 @@ BENCHMARK(BM_FreeFlightCostStage);
 
 /// One solver update (1 iteration of K = 1000 rollouts, N = 66); reports closed-loop
 /// sample-steps per second (K N per update, the model's controller periods inside each).
-/// Arguments: threads, controller substeps.
+/// Arguments: threads, controller substeps, whether to use FreeFlightModel::Batch.
 void BM_SolverFreeFlight(benchmark::State& state) {
   amppi::SolverConfig cfg;
   cfg.rollouts = 1000;
@@ -112,6 +141,7 @@ void BM_SolverFreeFlight(benchmark::State& state) {
   cfg.input_min = (Vector6d() << -2, -2, -2, -3, -3, -3).finished();
   cfg.input_max = -cfg.input_min;
   cfg.caching_fraction = 0.0;  // every rollout is simulated: the count below is honest
+  cfg.use_batch_model = state.range(2) != 0;
   amppi::FreeFlightParams params;
   params.controller_substeps = static_cast<int>(state.range(1));
   amppi::FreeFlightModel model(params);
@@ -131,9 +161,12 @@ void BM_SolverFreeFlight(benchmark::State& state) {
       steps_per_update * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_SolverFreeFlight)
-    ->Args({1, 4})
-    ->Args({2, 4})
-    ->Args({2, 1})
+    ->ArgNames({"threads", "substeps", "batch"})
+    ->Args({1, 4, 0})
+    ->Args({2, 4, 0})
+    ->Args({1, 4, 1})
+    ->Args({2, 4, 1})
+    ->Args({2, 1, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -1,8 +1,9 @@
 // The two plug-in points of the solver: what a Model (a stateful simulator one thread owns) and a
-// Cost (the score of what the model did) must provide. Each concept has a static_assert
+// Cost (the score of what the model did) must provide, and the optional batched form of a Model. Each concept has a static_assert
 // companion that names the missing piece in one line.
 #pragma once
 
+#include <array>
 #include <concepts>
 #include <type_traits>
 
@@ -33,6 +34,29 @@ concept Model = std::copy_constructible<M> && requires { typename M::State; type
       m.reset(x);
       m.step(u, dt);
       { cm.state() } -> std::convertible_to<const typename M::State&>;
+    };
+
+/// Optional: a Model whose nested `M::Batch` steps `M::Batch::lanes` rollouts at once, one per
+/// SIMD lane. The solver then simulates its rollouts in groups of `lanes` and evaluates the cost
+/// per lane; a model without one is stepped rollout by rollout.
+/// - `static constexpr int lanes`;
+/// - `explicit Batch(const M& model)`: the batch of `model`'s parameters;
+/// - `void reset(const State& x)`: every lane starts from x;
+/// - `void step(const std::array<const Input*, lanes>& u, double dt)`: lane l steps under *u[l];
+/// - `void read(int lane, State& x) const`: that lane's state.
+/// Lane l's result may depend only on lane l's inputs, never on which lanes it shares a batch
+/// with: that keeps the solver's results independent of the thread count.
+template <class M>
+concept BatchModel = Model<M> && requires {
+  typename M::Batch;
+  { M::Batch::lanes } -> std::convertible_to<int>;
+} && std::constructible_from<typename M::Batch, const M&> &&
+    requires(typename M::Batch b, const typename M::Batch cb, const typename M::State& x,
+             const std::array<const typename M::Input*, M::Batch::lanes>& u, double dt,
+             typename M::State& out) {
+      b.reset(x);
+      b.step(u, dt);
+      cb.read(0, out);
     };
 
 /// A Cost scores a model's rollout: the sum of `stage(x, u, t)` over the steps (x after the

@@ -60,6 +60,9 @@ struct SolverConfig {
   int smoothing_order = 1;   ///< Savitzky-Golay polynomial order (>= 0).
 
   bool record_rollouts = false;  ///< Keep the states of the last iteration's rollouts (plots).
+  /// Roll out through the model's lane-parallel M::Batch when it has one (BatchModel): the same
+  /// rollouts, several per SIMD instruction. false: always one scalar model per rollout.
+  bool use_batch_model = true;
 
   /// Throws std::invalid_argument naming the first bad field. `input_size` is the model's
   /// input dimension, against which the vectors are checked.

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
@@ -18,6 +19,7 @@
 
 #include <Eigen/Core>
 
+#include "amppi/core/cache_aligned.hpp"
 #include "amppi/core/concepts.hpp"
 #include "amppi/core/config.hpp"
 #include "amppi/core/rng.hpp"
@@ -134,14 +136,20 @@ class Solver {
     order_.resize(rollouts_);
     cache_inputs_.assign(cache_size_ * steps_, default_input_);
     cache_costs_.assign(cache_size_, 0.0);
-    exponent_.assign(rollouts_, 0.0);
+    // Summation blocks depend on K only (never on the thread count): at most ~64 of them.
+    block_size_ = std::max<std::size_t>(1, rollouts_ / 64);
+    block_owner_.assign((rollouts_ + block_size_ - 1) / block_size_, 0);
+    partial_.assign(block_owner_.size() * steps_, default_input_);
+    block_sums_.assign(block_owner_.size(), BlockSums{});
     rollout_states_.reserve(steps_ + 1);
     stats_.reserve(static_cast<std::size_t>(config_.iterations));
 
     const std::size_t noise_count = steps_ * static_cast<std::size_t>(input_size);
     workers_.reserve(static_cast<std::size_t>(config_.threads));
     for (int w = 0; w < config_.threads; ++w) {
-      workers_.push_back(Worker{model, cost, std::vector<float>(noise_count)});
+      workers_.push_back(Worker{model, cost,
+                                std::vector<float, CacheAlignedAllocator<float>>(noise_count),
+                                BatchSlot(model, static_cast<std::size_t>(batch_lanes))});
     }
     if (config_.record_rollouts) {
       // States are copied in; reserve the storage now so the rollout loop does not grow it.
@@ -284,12 +292,38 @@ class Solver {
  private:
   using Clock = std::chrono::steady_clock;
 
+  static constexpr bool has_batch = BatchModel<M>;
+  static constexpr int batch_lanes = [] {
+    if constexpr (BatchModel<M>) {
+      return static_cast<int>(M::Batch::lanes);
+    } else {
+      return 1;
+    }
+  }();
+
+  // A worker's lane-parallel model (BatchModel), a state to read lanes into, and the rollouts
+  // of the current chunk waiting for a full batch; empty for a model without M::Batch.
+  struct NoBatch {
+    NoBatch(const M& /*model*/, std::size_t /*pending*/) {}
+  };
+  struct WithBatch {
+    WithBatch(const M& model, std::size_t pending_capacity)
+        : batch(model), lane_state(model.state()) {
+      pending.reserve(pending_capacity);
+    }
+    typename M::Batch batch;
+    State lane_state;
+    std::vector<std::size_t> pending;
+  };
+  using BatchSlot = std::conditional_t<has_batch, WithBatch, NoBatch>;
+
   // Cache-line aligned: a model's state is written at every step, and two workers' models
   // sharing a line would make the threads fight over it (false sharing).
   struct alignas(64) Worker {
     M model;
     C cost;
-    std::vector<float> noise;
+    std::vector<float, CacheAlignedAllocator<float>> noise;  // its own cache lines
+    BatchSlot batch;
   };
 
   static const SolverConfig& checked(const SolverConfig& config) {
@@ -346,10 +380,11 @@ class Solver {
     const std::size_t cache_begin = noise_free_slots_;
     const std::size_t cache_end = cache_begin + (cache_valid_ ? cache_size_ : 0);
     const bool reuse_cached_costs = cache_costs_known_ && !config_.record_rollouts;
-    const std::size_t chunk =
-        std::max<std::size_t>(1, rollouts_ / (static_cast<std::size_t>(pool_.size()) * 8));
-    pool_.parallel_for(rollouts_, chunk, [&](int w, std::size_t begin, std::size_t end) {
+    // One summation block per chunk: ~64 chunks balance the workers to within ~1/64 of the
+    // phase, and update_mean finds each block's samples in the cache of the worker that drew it.
+    pool_.parallel_for(rollouts_, block_size_, [&](int w, std::size_t begin, std::size_t end) {
       Worker& worker = workers_[static_cast<std::size_t>(w)];
+      block_owner_[begin / block_size_] = w;
       for (std::size_t k = begin; k < end; ++k) {
         Input* u = samples_.data() + k * steps_;
         if (k < cache_begin) {
@@ -366,7 +401,19 @@ class Solver {
         } else {
           sample(worker, StreamKey{config_.seed, updates_, iteration, k}, u);
         }
+        if constexpr (has_batch) {
+          if (config_.use_batch_model) {
+            worker.batch.pending.push_back(k);
+            if (static_cast<int>(worker.batch.pending.size()) == batch_lanes) {
+              simulate_batch(worker);
+            }
+            continue;
+          }
+        }
         costs_[k] = simulate(worker, u, state_record(k));
+      }
+      if constexpr (has_batch) {
+        if (!worker.batch.pending.empty()) simulate_batch(worker);
       }
     });
     std::size_t simulated = rollouts_;
@@ -404,17 +451,92 @@ class Solver {
     return cost;
   }
 
+  /// Calls fn(b) for every summation block: each on the worker that drew it, or all on the
+  /// caller when K is too small for a fork to pay. fn(b) writes only block b's results, so the
+  /// outcome never depends on the thread count.
+  template <class F>
+  void for_each_block(F&& fn) {
+    const std::size_t blocks = block_owner_.size();
+    if (rollouts_ < kParallelBlocksMin || pool_.size() == 1) {
+      for (std::size_t b = 0; b < blocks; ++b) fn(b);
+      return;
+    }
+    pool_.for_each_worker([&](int w) {
+      for (std::size_t b = 0; b < blocks; ++b) {
+        if (block_owner_[b] == w) fn(b);
+      }
+    });
+  }
+
+  /// Rolls out the worker's pending rollouts (at most batch_lanes) together in its M::Batch,
+  /// writing their costs as simulate() would: per lane, the same sums in the same order. Lanes
+  /// left over in a short batch repeat the last rollout and are discarded.
+  void simulate_batch(Worker& worker) {
+    if constexpr (has_batch) {
+      auto& slot = worker.batch;
+      const auto n = static_cast<int>(slot.pending.size());
+      std::array<const Input*, batch_lanes> sequence;
+      for (int l = 0; l < batch_lanes; ++l) {
+        sequence[static_cast<std::size_t>(l)] =
+            samples_.data() + slot.pending[static_cast<std::size_t>(std::min(l, n - 1))] * steps_;
+      }
+      std::array<double, batch_lanes> cost{};
+      std::array<State*, batch_lanes> record{};
+      for (int l = 0; l < n; ++l) {
+        record[static_cast<std::size_t>(l)] = state_record(slot.pending[static_cast<std::size_t>(l)]);
+        if (record[static_cast<std::size_t>(l)]) record[static_cast<std::size_t>(l)][0] = x0_;
+      }
+      slot.batch.reset(x0_);
+      std::array<const Input*, batch_lanes> u;
+      for (std::size_t i = 0; i < steps_; ++i) {
+        for (std::size_t l = 0; l < u.size(); ++l) u[l] = sequence[l] + i;
+        slot.batch.step(u, config_.dt);
+        const double t = time_ + static_cast<double>(i) * config_.dt;
+        for (int l = 0; l < n; ++l) {
+          const auto lane = static_cast<std::size_t>(l);
+          slot.batch.read(l, slot.lane_state);
+          cost[lane] += worker.cost.stage(slot.lane_state, *u[lane], t);
+          if (record[lane]) record[lane][i + 1] = slot.lane_state;
+        }
+      }
+      for (int l = 0; l < n; ++l) {
+        const auto lane = static_cast<std::size_t>(l);
+        slot.batch.read(l, slot.lane_state);
+        cost[lane] += worker.cost.terminal(slot.lane_state);
+        costs_[slot.pending[lane]] = cost[lane];
+      }
+      slot.pending.clear();
+    } else {
+      (void)worker;
+    }
+  }
+
   /// Turns costs_ into normalised weights_ (see Weighting); non-finite costs get weight 0.
+  /// Block-wise (see for_each_block), the blocks' partial results combined in block order.
   void compute_weights(IterationStats& s) {
     const double inf = std::numeric_limits<double>::infinity();
+    for_each_block([&](std::size_t b) {
+      BlockSums& sums = block_sums_[b];
+      sums.lo = inf;
+      sums.hi = -inf;
+      sums.cost = 0.0;
+      sums.finite = 0;
+      for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
+        const double j = costs_[k];
+        if (!std::isfinite(j)) continue;
+        sums.lo = std::min(sums.lo, j);
+        sums.hi = std::max(sums.hi, j);
+        sums.cost += j;
+        ++sums.finite;
+      }
+    });
     double lo = inf, hi = -inf, sum = 0.0;
     int finite = 0;
-    for (double j : costs_) {
-      if (!std::isfinite(j)) continue;
-      lo = std::min(lo, j);
-      hi = std::max(hi, j);
-      sum += j;
-      ++finite;
+    for (const BlockSums& sums : block_sums_) {
+      lo = std::min(lo, sums.lo);
+      hi = std::max(hi, sums.hi);
+      sum += sums.cost;
+      finite += sums.finite;
     }
     s.finite_rollouts = finite;
     if (finite == 0) {
@@ -429,13 +551,9 @@ class Solver {
     s.max_cost = hi;
     s.mean_cost = sum / finite;
     const double range = hi - lo;
-    // exponent_ holds (J - J_min) / range in [0, 1] (+inf for non-finite costs), so that every
-    // scheme is w = exp(-beta * exponent) with its own beta = range / lambda.
-    for (std::size_t k = 0; k < rollouts_; ++k) {
-      const double j = costs_[k];
-      exponent_[k] =
-          std::isfinite(j) ? (range > 0.0 ? (j - lo) / range : 0.0) : inf;
-    }
+    cost_lo_ = lo;
+    cost_range_ = range;
+    // Every scheme is w = exp(-beta * (J - J_min) / range), with its own beta = range / lambda.
     double beta = 0.0;
     if (range > 0.0) {
       switch (config_.weighting) {
@@ -453,23 +571,34 @@ class Solver {
     const double ess = assign_weights(beta);
     s.effective_sample_size = ess;
     s.lambda = beta > 0.0 ? range / beta : inf;
+    // update_mean(), which always follows when a cost is finite, divides the weights by
+    // weight_total_ in the pass that reads them.
   }
 
-  /// weights_ = normalised exp(-beta * exponent_); returns the effective sample size.
+  /// weights_ = exp(-beta (J - J_min) / range), not yet normalised (0 for non-finite costs);
+  /// sets weight_total_ and returns the effective sample size (sum w)^2 / sum w^2.
   double assign_weights(double beta) {
-    double total = 0.0;
-    for (std::size_t k = 0; k < rollouts_; ++k) {
-      const double e = exponent_[k];
-      const double w = std::isfinite(e) ? std::exp(-beta * e) : 0.0;
-      weights_[k] = w;
-      total += w;
+    const double lo = cost_lo_, range = cost_range_;
+    for_each_block([&](std::size_t b) {
+      double total = 0.0, squares = 0.0;
+      for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
+        const double j = costs_[k];
+        const double e = range > 0.0 ? (j - lo) / range : 0.0;
+        const double w = std::isfinite(j) ? std::exp(-beta * e) : 0.0;
+        weights_[k] = w;
+        total += w;
+        squares += w * w;
+      }
+      block_sums_[b].weight = total;
+      block_sums_[b].weight_squared = squares;
+    });
+    double total = 0.0, squares = 0.0;
+    for (const BlockSums& sums : block_sums_) {
+      total += sums.weight;
+      squares += sums.weight_squared;
     }
-    double squares = 0.0;
-    for (double& w : weights_) {
-      w /= total;
-      squares += w * w;
-    }
-    return 1.0 / squares;
+    weight_total_ = total;
+    return total * total / squares;
   }
 
   /// Bisection in log(beta) for ESS(beta) = target * finite; ESS falls as beta grows.
@@ -488,26 +617,33 @@ class Solver {
   }
 
   /// mean += rho sum_k w_k (u_k - mean) over the free steps (eq. (7)), then smoothing.
+  ///
+  /// The sum runs in two passes, each in a fixed order, so the result is the same for any
+  /// number of threads: (1) per block of block_size_ rollouts, over its rollouts in order, by the
+  /// worker that drew the block (its K x N samples are still in that core's cache; reading them
+  /// from the other core instead cost as much as the rollouts themselves, and a two-thread update
+  /// of a cheap model was no faster than one); (2) over the blocks in order, per range of steps.
   void update_mean() {
     const double rho = config_.step_size;
-    const std::size_t free_steps = steps_ - hold_steps_;
-    const std::size_t chunk =
-        std::max<std::size_t>(1, free_steps / static_cast<std::size_t>(pool_.size()));
-    // Rollout-major, so every sequence is read front to back; each worker sums a range of
-    // steps over all rollouts in the same order, so the result is the same for any split.
-    pool_.parallel_for(free_steps, chunk, [&](int, std::size_t begin, std::size_t end) {
-      const std::size_t first = hold_steps_ + begin, last = hold_steps_ + end;
-      for (std::size_t i = first; i < last; ++i) smoothed_[i] = Input::Zero();
-      for (std::size_t k = 0; k < rollouts_; ++k) {
-        const double w = weights_[k];
-        if (w == 0.0) continue;
+    const std::size_t first = hold_steps_;
+    const std::size_t blocks = block_owner_.size();
+    const double total = weight_total_;
+    for_each_block([&](std::size_t b) {
+      Input* sum = partial_.data() + b * steps_;
+      for (std::size_t i = first; i < steps_; ++i) sum[i] = Input::Zero();
+      for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
+        const double weight = weights_[k] /= total;  // normalised here, where it is read
+        if (weight == 0.0) continue;
         const Input* u = samples_.data() + k * steps_;
-        for (std::size_t i = first; i < last; ++i) smoothed_[i] += w * u[i];
-      }
-      for (std::size_t i = first; i < last; ++i) {
-        mean_[i] = clamp(mean_[i] + rho * (smoothed_[i] - mean_[i]));
+        for (std::size_t i = first; i < steps_; ++i) sum[i] += weight * u[i];
       }
     });
+    // At most ~64 blocks: cheaper on the caller than a fork.
+    for (std::size_t i = first; i < steps_; ++i) {
+      Input total = partial_[i];
+      for (std::size_t b = 1; b < blocks; ++b) total += partial_[b * steps_ + i];
+      mean_[i] = clamp(mean_[i] + rho * (total - mean_[i]));
+    }
     if (smoother_.enabled()) {
       smoother_.smooth(mean_, smoothed_, hold_steps_);
       // Edge fits may overshoot: clamp again so the mean stays within the bounds.
@@ -565,12 +701,26 @@ class Solver {
   std::uint64_t updates_ = 0;
 
   std::vector<Input> mean_;
-  std::vector<Input> smoothed_;  // scratch: weighted sums, then the smoother's output
+  std::vector<Input> smoothed_;  // scratch: the smoother's output
   std::vector<Input> samples_;   // K x N, rollout-major
   std::vector<double> costs_;
   std::vector<double> weights_;
   std::vector<std::size_t> order_;
-  std::vector<double> exponent_;
+  std::size_t block_size_ = 1;     // rollouts per summation block of update_mean
+  std::vector<int> block_owner_;   // worker that drew each block in this iteration
+  std::vector<Input> partial_;     // blocks x N: each block's weighted input sums
+  // Per block: finite costs' min, max, sum and count; sum and sum of squares of the weights.
+  struct BlockSums {
+    double lo = 0.0, hi = 0.0, cost = 0.0, weight = 0.0, weight_squared = 0.0;
+    int finite = 0;
+  };
+  std::vector<BlockSums> block_sums_;
+  double cost_lo_ = 0.0, cost_range_ = 0.0, weight_total_ = 1.0;
+  // Below this K the block passes run on the caller: forking costs more than it saves.
+  static constexpr std::size_t kParallelBlocksMin = 512;
+  [[nodiscard]] std::size_t block_end(std::size_t b) const {
+    return std::min(rollouts_, (b + 1) * block_size_);
+  }
   std::vector<Input> cache_inputs_;  // cache_size_ x N
   std::vector<double> cache_costs_;
   bool cache_valid_ = false;

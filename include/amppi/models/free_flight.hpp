@@ -93,6 +93,10 @@ class FreeFlightModel {
   /// The rigid body of eqs. (1)-(4) that step() integrates.
   const RigidBody& body() const { return body_; }
 
+  /// Four of these models stepped at once, one per SIMD lane (free_flight_batch.hpp); the
+  /// solver uses it for its rollouts (BatchModel).
+  class Batch;
+
  private:
   FreeFlightParams params_;
   RigidBody body_;
@@ -103,3 +107,5 @@ class FreeFlightModel {
 };
 
 }  // namespace amppi
+
+#include "amppi/models/free_flight_batch.hpp"  // FreeFlightModel::Batch
