@@ -25,8 +25,9 @@
 // the scalar model does. Measured here: ~110 ns per rollout-step against ~190 for baseline code
 // and ~430 for the scalar model. Define AMPPI_BATCH_CLONES (empty) to turn it off.
 #if !defined(AMPPI_BATCH_CLONES)
+// Not under ThreadSanitizer, whose runtime is not up yet when the loader runs ifunc resolvers.
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && \
-    !defined(__AVX2__)
+    !defined(__AVX2__) && !defined(__SANITIZE_THREAD__)
 #define AMPPI_BATCH_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define AMPPI_BATCH_CLONES
