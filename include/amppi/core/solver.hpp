@@ -415,6 +415,7 @@ class Solver {
       if constexpr (has_batch) {
         if (!worker.batch.pending.empty()) simulate_batch(worker);
       }
+      summarize_costs(begin / block_size_);  // while the costs are in this core's cache
     });
     std::size_t simulated = rollouts_;
     if (reuse_cached_costs) simulated -= cache_end - cache_begin;
@@ -511,25 +512,28 @@ class Solver {
     }
   }
 
+  /// Min, max, sum and count of block b's finite costs, into block_sums_[b].
+  void summarize_costs(std::size_t b) {
+    BlockSums& sums = block_sums_[b];
+    sums.lo = std::numeric_limits<double>::infinity();
+    sums.hi = -std::numeric_limits<double>::infinity();
+    sums.cost = 0.0;
+    sums.finite = 0;
+    for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
+      const double j = costs_[k];
+      if (!std::isfinite(j)) continue;
+      sums.lo = std::min(sums.lo, j);
+      sums.hi = std::max(sums.hi, j);
+      sums.cost += j;
+      ++sums.finite;
+    }
+  }
+
   /// Turns costs_ into normalised weights_ (see Weighting); non-finite costs get weight 0.
   /// Block-wise (see for_each_block), the blocks' partial results combined in block order.
   void compute_weights(IterationStats& s) {
     const double inf = std::numeric_limits<double>::infinity();
-    for_each_block([&](std::size_t b) {
-      BlockSums& sums = block_sums_[b];
-      sums.lo = inf;
-      sums.hi = -inf;
-      sums.cost = 0.0;
-      sums.finite = 0;
-      for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
-        const double j = costs_[k];
-        if (!std::isfinite(j)) continue;
-        sums.lo = std::min(sums.lo, j);
-        sums.hi = std::max(sums.hi, j);
-        sums.cost += j;
-        ++sums.finite;
-      }
-    });
+    // block_sums_[b].lo, hi, cost, finite were set as block b's rollouts finished.
     double lo = inf, hi = -inf, sum = 0.0;
     int finite = 0;
     for (const BlockSums& sums : block_sums_) {
