@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <string_view>
 
 #include <Eigen/Core>
@@ -20,34 +21,60 @@
 
 namespace amppi {
 
-/// c_o = Q_o (o - o*)^2, eq. (18) with n_o = 1.
+/// c_o = Q_o (o - o*)^2, eq. (18) with n_o = 1; or Q_o |o - o*| with `shape` = absolute.
+///
+/// The valve task uses the absolute error, as the paper's authors' valve code does: the
+/// quadratic's pull vanishes near o*, and a few tenths of a radian short of it what turning
+/// the valve on gains no longer pays for the contact force (eq. 20) it takes, so the planner
+/// lets the hook hover and the valve stops short; |o - o*| pulls as hard at 0.2 rad as at 6.
 struct ObjectCost {
+  /// How the error is weighted.
+  enum class Shape {
+    quadratic,  ///< Q_o (o - o*)^2, eq. (18)
+    absolute,   ///< Q_o |o - o*|
+  };
   /// Its name in a TermCost.
   static constexpr std::string_view name = "object";
   double reference = 0.0;  ///< o* [rad]
-  double weight = 150.0;   ///< Q_o (Table II, door) [1/rad^2]
+  double weight = 150.0;   ///< Q_o (Table II, door) [1/rad^2; 1/rad when absolute]
+  Shape shape = Shape::quadratic;  ///< eq. (18) unless set
 
-  /// Eq. (18) at x, from x.object_angle.
+  /// Eq. (18) (or its absolute form) at x, from x.object_angle.
   template <class State>
   double operator()(const State& x) const {
     const double e = x.object_angle - reference;
-    return weight * e * e;
+    return shape == Shape::absolute ? weight * std::abs(e) : weight * e * e;
   }
 };
 
 /// c_d = 0 if d < d_min, else Q_d (d - d_min), eq. (19), with d = |r_EE - r_o| and r_o the
-/// closest point of the handle's bar axis (door) or of the rim's centre line (valve).
+/// world's object point (x.object_point: the closest point of the handle's bar axis, door, or
+/// of the rim's centre line, valve), or a fixed point when `point` is set.
+///
+/// The valve task sets `point` on the axis, just below the hub (the paper's authors measure the
+/// hook's distance to the valve's link frame, on the axis): Table II's d_min = 0.08 m is then a
+/// ball inside the 0.11 m rim, over the spokes. Measured from the rim's centre line instead,
+/// d < 0.08 m holds anywhere in a torus around the rim, above or outside the wheel, and nothing
+/// draws a hook that slipped off back between the spokes. The ball still holds a hook above the
+/// hub and the spokes, touching nothing: `vertical_weight` draws it down to the point's height.
 struct DistanceCost {
   /// Its name in a TermCost.
   static constexpr std::string_view name = "distance";
   double weight = 100.0;         ///< Q_d [1/m]
   double threshold = 0.03;       ///< d_min [m] (Table II, door)
+  /// r_o fixed in F_W instead of x.object_point (the valve's hub); empty: x.object_point.
+  std::optional<Eigen::Vector3d> point{};
+  /// Q_v: adds Q_v (z_EE - z_o)^2, the height of the hook tip over r_o (the authors' valve
+  /// code has this term). 0: eq. (19) alone.
+  double vertical_weight = 0.0;
 
-  /// Eq. (19) at x, from x.end_effector and x.object_point (F_W).
+  /// Eq. (19) at x, from x.end_effector and x.object_point or `point` (F_W).
   template <class State>
   double operator()(const State& x) const {
-    const double d = (x.end_effector - x.object_point).norm();
-    return d < threshold ? 0.0 : weight * (d - threshold);
+    const Eigen::Vector3d r = x.end_effector - (point ? *point : x.object_point);
+    const double d = r.norm();
+    const double c = d < threshold ? 0.0 : weight * (d - threshold);
+    return vertical_weight == 0.0 ? c : c + vertical_weight * r.z() * r.z();
   }
 };
 
