@@ -475,36 +475,32 @@ class Solver {
   void simulate_batch(Worker& worker) {
     if constexpr (has_batch) {
       auto& slot = worker.batch;
-      const auto n = static_cast<int>(slot.pending.size());
-      std::array<const Input*, batch_lanes> sequence;
-      for (int l = 0; l < batch_lanes; ++l) {
-        sequence[static_cast<std::size_t>(l)] =
-            samples_.data() + slot.pending[static_cast<std::size_t>(std::min(l, n - 1))] * steps_;
+      constexpr auto lanes = static_cast<std::size_t>(batch_lanes);
+      const std::size_t n = slot.pending.size();
+      std::array<const Input*, lanes> sequence;
+      std::array<State*, lanes> record{};
+      for (std::size_t l = 0; l < lanes; ++l) {
+        sequence[l] = samples_.data() + slot.pending[std::min(l, n - 1)] * steps_;
+        if (l < n) record[l] = state_record(slot.pending[l]);
+        if (record[l]) record[l][0] = x0_;
       }
-      std::array<double, batch_lanes> cost{};
-      std::array<State*, batch_lanes> record{};
-      for (int l = 0; l < n; ++l) {
-        record[static_cast<std::size_t>(l)] = state_record(slot.pending[static_cast<std::size_t>(l)]);
-        if (record[static_cast<std::size_t>(l)]) record[static_cast<std::size_t>(l)][0] = x0_;
-      }
+      std::array<double, lanes> cost{};
+      std::array<const Input*, lanes> u;
       slot.batch.reset(x0_);
-      std::array<const Input*, batch_lanes> u;
       for (std::size_t i = 0; i < steps_; ++i) {
-        for (std::size_t l = 0; l < u.size(); ++l) u[l] = sequence[l] + i;
+        for (std::size_t l = 0; l < lanes; ++l) u[l] = sequence[l] + i;
         slot.batch.step(u, config_.dt);
         const double t = time_ + static_cast<double>(i) * config_.dt;
-        for (int l = 0; l < n; ++l) {
-          const auto lane = static_cast<std::size_t>(l);
-          slot.batch.read(l, slot.lane_state);
-          cost[lane] += worker.cost.stage(slot.lane_state, *u[lane], t);
-          if (record[lane]) record[lane][i + 1] = slot.lane_state;
+        for (std::size_t l = 0; l < n; ++l) {
+          slot.batch.read(static_cast<int>(l), slot.lane_state);
+          cost[l] += worker.cost.stage(slot.lane_state, *u[l], t);
+          if (record[l]) record[l][i + 1] = slot.lane_state;
         }
       }
-      for (int l = 0; l < n; ++l) {
-        const auto lane = static_cast<std::size_t>(l);
-        slot.batch.read(l, slot.lane_state);
-        cost[lane] += worker.cost.terminal(slot.lane_state);
-        costs_[slot.pending[lane]] = cost[lane];
+      for (std::size_t l = 0; l < n; ++l) {
+        slot.batch.read(static_cast<int>(l), slot.lane_state);
+        cost[l] += worker.cost.terminal(slot.lane_state);
+        costs_[slot.pending[l]] = cost[l];
       }
       slot.pending.clear();
     } else {
@@ -626,7 +622,7 @@ class Solver {
   /// number of threads: (1) per block of block_size_ rollouts, over its rollouts in order, by the
   /// worker that drew the block (its K x N samples are still in that core's cache; reading them
   /// from the other core instead cost as much as the rollouts themselves, and a two-thread update
-  /// of a cheap model was no faster than one); (2) over the blocks in order, per range of steps.
+  /// of a cheap model was no faster than one); (2) over the blocks in order, on the caller.
   void update_mean() {
     const double rho = config_.step_size;
     const std::size_t first = hold_steps_;
@@ -710,7 +706,7 @@ class Solver {
   std::vector<double> costs_;
   std::vector<double> weights_;
   std::vector<std::size_t> order_;
-  std::size_t block_size_ = 1;     // rollouts per summation block of update_mean
+  std::size_t block_size_ = 1;     // rollouts per block (chunk, cost summary, weighted sum)
   std::vector<int> block_owner_;   // worker that drew each block in this iteration
   std::vector<Input> partial_;     // blocks x N: each block's weighted input sums
   // Per block: finite costs' min, max, sum and count; sum and sum of squares of the weights.
