@@ -385,6 +385,7 @@ class Solver {
     pool_.parallel_for(rollouts_, block_size_, [&](int w, std::size_t begin, std::size_t end) {
       Worker& worker = workers_[static_cast<std::size_t>(w)];
       block_owner_[begin / block_size_] = w;
+      if constexpr (has_batch) worker.batch.pending.clear();  // none left by an exception
       for (std::size_t k = begin; k < end; ++k) {
         Input* u = samples_.data() + k * steps_;
         if (k < cache_begin) {
