@@ -4,8 +4,10 @@
 #pragma once
 
 #include <functional>
+#include <initializer_list>
 #include <memory>
 #include <sstream>
+#include <string>
 
 #include "amppi/bullet/valve.hpp"
 #include "amppi/costs/interaction.hpp"
@@ -41,18 +43,66 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   const double retreat_max = c.get<double>("task.retreat_max_time", 6.0, positive());
   const FreeFlightWeights free_weights = read_free_flight_weights(c);
 
+  // One of `choices`, or a ConfigError naming the key.
+  const auto choice = [&c](const std::string& key, const std::string& fallback,
+                           std::initializer_list<const char*> choices) {
+    const std::string v = c.get<std::string>(key, fallback);
+    std::string list;
+    for (const char* option : choices) {
+      if (v == option) return v;
+      list += std::string(list.empty() ? "" : " or ") + "\"" + option + "\"";
+    }
+    throw ConfigError(c.source() + ": " + key + " = \"" + v + "\" (it should be " + list + ")");
+  };
+
+  // Table II's valve column, and where we depart from it (docs/tuning.md lists the same, with
+  // the runs that measured each; every departure has its key, so the paper's value is one
+  // --set away).
   ValveCost interaction_cost;
   auto& pose = interaction_cost.term<PoseCost>();
   pose.position_weight = c.get<double>("weights.valve.Q_pos", 0.0, non_negative());
-  pose.attitude_weight = c.get<double>("weights.valve.Q_att", 10.0, non_negative());
-  // Table II has Q_o = 1. In our Bullet valve the attitude term's spread over the rollouts
-  // then drowns what a small turn gains, and the valve is never turned (measured: 0 rad in
-  // 30 s); Q_o = 30 turns it 6 rad in about 3 s.
-  interaction_cost.term<ObjectCost>().weight = c.get<double>("weights.valve.Q_o", 30.0, non_negative());
+  // Q_att = 10 on roll and pitch only (TiltCost), the yaw free, as in the authors' valve code
+  // (its interaction pose weights are 0 on position and yaw): yawing swings the hook along the
+  // rim, which is how it finds the next spoke; with the yaw held too, the AM failed to resume
+  // after the second disturbance (+0.33 rad in 5 s, seed 0). yaw_free=false: Table II.
+  const double q_att = c.get<double>("weights.valve.Q_att", 10.0, non_negative());
+  const bool yaw_free = c.get<bool>("weights.valve.yaw_free", true);
+  pose.attitude_weight = yaw_free ? 0.0 : q_att;
+  interaction_cost.term<TiltCost>().weight = yaw_free ? q_att : 0.0;
+  // c_o = Q_o |o - o*|, as in the authors' valve code, not eq. (18)'s square: near o* the
+  // square's pull fades while pushing a spoke still costs Q_f f^2 (about 10 per step at the 3 N
+  // a turn takes), so the hook hovered and the valve stopped short (0.24 rad short of the
+  // third reference; 5 of 6 in 90 s with the fixes below). And Q_o = 30 (Table II: 1): at
+  // Q_o = 1 what a turn gains never paid for that force and the valve was never turned
+  // (0 rad in 30 s), at Q_o = 10 the hook waited between two spokes and never pushed one.
+  auto& object = interaction_cost.term<ObjectCost>();
+  object.weight = c.get<double>("weights.valve.Q_o", 30.0, non_negative());
+  const bool absolute =
+      choice("weights.valve.object_shape", "absolute", {"absolute", "quadratic"}) == "absolute";
+  object.shape = absolute ? ObjectCost::Shape::absolute : ObjectCost::Shape::quadratic;
   auto& distance = interaction_cost.term<DistanceCost>();
   distance.weight = c.get<double>("weights.valve.Q_d", 100.0, non_negative());
   distance.threshold = c.get<double>("weights.valve.d_min", 0.08, non_negative());
+  // r_o of eq. (19) at the hub, as the authors' code measures it (to the valve's link frame,
+  // on the axis): d < d_min = 0.08 m is then a ball inside the 0.11 m rim, over the spokes.
+  // "rim": to the rim's centre line (ValveWorld's object_point), where d < d_min also holds
+  // above and outside the wheel; a hook that slipped off hovered there, with no pull back in.
+  const bool to_hub = choice("weights.valve.distance_to", "hub", {"hub", "rim"}) == "hub";
+  // Plus Q_v (z_EE - z_o)^2, Q_v = 2000 /m^2 (Table II has no such term; the authors' valve
+  // code has it): the ball round the hub also holds the hook over the hub and the spokes,
+  // touching nothing, where nothing else draws it down; z_o is `hook_height` below the valve
+  // plane, so that the hook reaches 2 cm below the spokes' top while the rod stays 2 cm above
+  // the rim. Q_v (5 cm)^2 = Q_d 5 cm: it pulls as hard as eq. (19) at a hook's length.
+  const double hook_height = c.get<double>("task.hook_height", -0.01, Range{-0.05, 0.05});
+  if (to_hub) distance.point = w.object.centre + Eigen::Vector3d(0.0, 0.0, hook_height);
+  distance.vertical_weight = c.get<double>("weights.valve.Q_v", 2000.0, non_negative());
   interaction_cost.term<ForceCost>().weight = c.get<double>("weights.valve.Q_f", 1.0, non_negative());
+  // 100 per step of unwanted contact (ValveCost's default: 10; the authors charge 100 in free
+  // flight), in every mode: at 10, the rod came down on the wheel after a disturbance and
+  // turned it by friction, pressing ever harder (the reference 9 m below the AM) until the AM
+  // slipped off and crashed.
+  interaction_cost.term<UnwantedContactCost>().weight =
+      c.get<double>("weights.valve.Q_contact", 100.0, non_negative());
 
   // Poses from the valve's geometry: the hook comes down into the wheel between two spokes
   // (at 180 deg from spoke 0, `insert_radius` from the hub), from straight above, and leaves
@@ -67,13 +117,9 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   };
   const Eigen::Vector3d x_v(std::cos(w.object.heading), std::sin(w.object.heading), 0.0);
   const Eigen::Vector3d inside = w.object.centre - insert_radius * x_v + insert_depth * up;
-  const std::string approach_from = c.get<std::string>("task.approach_from", "side");
-  if (approach_from != "side" && approach_from != "above") {
-    throw ConfigError(c.source() + ": task.approach_from = \"" + approach_from +
-                      "\" (it should be \"side\" or \"above\")");
-  }
-  // "side": the hook level with the rim, just outside it (it turns the valve by the rim and
-  // the spokes' ends); "above": down into the wheel between two spokes.
+  const std::string approach_from = choice("task.approach_from", "side", {"side", "above"});
+  // "side": the hook 5 cm above the rim, just outside it (the distance and vertical terms then
+  // draw it in over the rim); "above": down into the wheel between two spokes.
   const bool above = approach_from == "above";
   task.start = above ? hook_at(inside + start_distance * up) : probe.hover_state(start_distance);
   const InteractionState approach = above ? hook_at(inside) : probe.hover_state(0.0);

@@ -1,17 +1,19 @@
 # The paper's three experiments as tests, on the simulated clock (fixed latency: the same run
 # on every machine of this kind), each judged by its own success criteria (exit code). The
-# defaults are the paper's; the valve runs are shortened here to keep CI time sane: two of the
-# six alternating references, two of the three disturbances.
+# defaults are the paper's; the valve runs check all six alternating references and all three
+# disturbances, cut short only where a passing run does not need the time: a reference not
+# reached gives up after 15 s (default 25 s), and the disturbance run's interaction ends about
+# 3 s after the third resume window (35 s; default 40 s). About 30-60 s each on 2 cores.
 set(out ${CMAKE_CURRENT_BINARY_DIR})
 if(TARGET amppi_door)
   add_test(NAME experiment_door
     COMMAND amppi_door --quiet --output ${out}/door.csv)
   add_test(NAME experiment_valve
     COMMAND amppi_valve --quiet --output ${out}/valve.csv
-            --set task.rotations=2 --set task.duration=20)
+            --set task.rotation_timeout=15)
   add_test(NAME experiment_valve_disturbance
     COMMAND amppi_valve_disturbance --quiet --output ${out}/valve_disturbance.csv
-            --set disturbance.count=2 --set task.interaction_duration=20)
+            --set task.interaction_duration=35)
   set_tests_properties(experiment_door experiment_valve experiment_valve_disturbance
     PROPERTIES TIMEOUT 1200 LABELS experiment FIXTURES_SETUP experiment_logs)
   # The plot script renders the figures from those logs.
