@@ -75,7 +75,8 @@ TEST(DistanceCostPoint, TheVerticalTermHoldsTheHookAtTheHeightOfThePoint) {
   DistanceCost c{.weight = 100.0, .threshold = 0.08, .point = target, .vertical_weight = 2000.0};
   // Inside the ball, where eq. (19) is zero: the hook over the hub costs, the hook in the
   // valve plane between the spokes does not.
-  EXPECT_NEAR(c(hook_at(target + Eigen::Vector3d(0.01, 0.0, 0.05), target)), 2000.0 * 0.0025, 1e-12);
+  const InteractionState over_hub = hook_at(target + Eigen::Vector3d(0.01, 0.0, 0.05), target);
+  EXPECT_NEAR(c(over_hub), 2000.0 * 0.0025, 1e-12);
   EXPECT_EQ(c(hook_at(target + Eigen::Vector3d(0.06, 0.0, 0.0), target)), 0.0);
   // Outside it both add up.
   const Eigen::Vector3d far = target + Eigen::Vector3d(0.1, 0.0, 0.03);
