@@ -1,7 +1,7 @@
 // ns per impedance-law evaluation, per free-flight model step (one 15 ms planner step with its 4
-// controller periods; target <= 150 ns on one core), and the solver's closed-loop sample-steps
-// per second on the free-flight model at K = 1000, N = 66 with 1 and 2 threads (target > 1e7 on
-// 2 cores).
+// controller periods), scalar and batched (FreeFlightModel::Batch, per rollout-step; target
+// <= 150 ns on one core), and the solver's closed-loop sample-steps per second on the free-flight
+// model at K = 1000, N = 66 with 1 and 2 threads, scalar or batched (target > 1e7 on 2 cores).
 #include <benchmark/benchmark.h>
 
 #include <array>
