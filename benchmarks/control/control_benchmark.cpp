@@ -14,6 +14,7 @@
 #include "amppi/lie/so3.hpp"
 #include "amppi/models/free_flight.hpp"
 #include "amppi/models/free_flight_cost.hpp"
+#include "free_flight_states.hpp"
 
 namespace {
 
@@ -21,15 +22,7 @@ using amppi::Vector6d;
 using Eigen::Vector3d;
 
 amppi::FreeFlightState moving_state() {
-  amppi::FreeFlightState x;
-  x.body.position = Vector3d(0.1, -0.2, 1.0);
-  x.body.attitude = amppi::so3::exp(Vector3d(0.05, -0.03, 0.4));
-  x.body.linear_velocity = Vector3d(0.5, 0.1, -0.05);
-  x.body.angular_velocity = Vector3d(0.1, -0.2, 0.6);
-  x.reference.position = Vector3d(0.15, -0.2, 1.02);
-  x.reference.attitude = amppi::so3::exp(Vector3d(0.0, 0.0, 0.45));
-  x.reference.linear_velocity = Vector3d(0.6, 0.0, 0.0);
-  x.reference.angular_velocity = Vector3d(0.0, 0.0, 0.7);
+  amppi::FreeFlightState x = amppi::testing::moving_state();
   x.reference.acceleration << 0.3, -0.2, 0.1, 0.0, 0.1, 0.5;
   return x;
 }

@@ -11,6 +11,7 @@
 #include "amppi/core/concepts.hpp"
 #include "amppi/lie/so3.hpp"
 #include "amppi/models/free_flight_cost.hpp"
+#include "free_flight_states.hpp"
 
 namespace {
 
@@ -34,18 +35,7 @@ FreeFlightState hover_at(const Vector3d& p) {
   return x;
 }
 
-FreeFlightState moving_state() {
-  FreeFlightState x;
-  x.body.position = Vector3d(0.1, -0.2, 1.0);
-  x.body.attitude = amppi::so3::exp(Vector3d(0.05, -0.03, 0.4));
-  x.body.linear_velocity = Vector3d(0.5, 0.1, -0.05);
-  x.body.angular_velocity = Vector3d(0.1, -0.2, 0.6);
-  x.reference.position = Vector3d(0.15, -0.2, 1.02);
-  x.reference.attitude = amppi::so3::exp(Vector3d(0.0, 0.0, 0.45));
-  x.reference.linear_velocity = Vector3d(0.6, 0.0, 0.0);
-  x.reference.angular_velocity = Vector3d(0.0, 0.0, 0.7);
-  return x;
-}
+using amppi::testing::moving_state;
 
 Vector6d input(int i) {
   Vector6d a;
