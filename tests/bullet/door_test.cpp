@@ -99,10 +99,13 @@ TEST(DoorWorld, HookBehindTheHandlePulledAwayOpensTheDoor) {
 }
 
 TEST(DoorWorld, HookRolledInBehindTheBarThenPulledOpensTheDoor) {
-  // The insertion the paper describes: level, the hook beside the bar (2 cm to its hinge side)
-  // and 10 cm out; in, behind the bar's depth (0.5 s); a 35 deg roll about the rod swings the
-  // hook's lower end behind the bar (0.5 s); then a pull at 0.15 m/s. All through a_r alone.
-  DoorWorld world;
+  // The insertion the paper describes, on a handle with its standoffs at the bar's ends (a hook
+  // cannot drop in behind it from above): level, the hook beside the bar (2 cm to its hinge
+  // side) and 10 cm out; in, behind the bar's depth (0.5 s); a 35 deg roll about the rod swings
+  // the hook's lower end behind the bar (0.5 s); then a pull at 0.15 m/s. All through a_r alone.
+  DoorWorldParams params;
+  params.object.handle_leg_inset = 0.0;
+  DoorWorld world(params);
   InteractionState x = testing::hooked_door_state(world, 0.0);
   x.body.position.y() += 0.10;
   x.reference.position = x.body.position;
@@ -137,6 +140,80 @@ TEST(DoorWorld, HookRolledInBehindTheBarThenPulledOpensTheDoor) {
   EXPECT_GT(roll_at_contact, 25.0 * std::numbers::pi / 180.0);
   EXPECT_GT(world.state().object_angle, 0.3);
   EXPECT_TRUE(world.state().hook_contact);
+}
+
+TEST(DoorWorld, HookDroppedInBehindTheBarsTopThenPulledOpensTheDoor) {
+  // The default handle's standoffs sit 4.5 cm in from the bar's ends: level, the hook tip
+  // 3.5 cm over the bar's top in the middle of the gap behind it, lowered 6 cm (0.5 s; the
+  // upper standoff's top is 1.2 cm lower still), then pulled straight away from the closed door
+  // at 0.15 m/s. All through a_r alone. A straight pull keeps the bar only for the first
+  // 10 deg or so: the handle moves towards the hinge on its circle and leaves the hook.
+  DoorWorld world;
+  const DoorParams& d = world.params().object;
+  const Eigen::Vector3d gap_top = d.hinge_position + d.gap_top_in_door_frame();  // closed door
+  InteractionState x = world.hover_state(0.0);
+  const Eigen::Vector3d tip = gap_top + Eigen::Vector3d(0.0, 0.0, 0.035 - d.gap_reach);
+  x.body.position = tip - x.body.attitude * world.params().geometry.end_effector();
+  x.reference.position = x.body.position;
+  world.reset(x);
+  EXPECT_FALSE(world.state().hook_contact);
+  const auto a_r = [](int i) {
+    Vector6d a = Vector6d::Zero();
+    const double t = i * kDt;
+    if (t < 0.25) {
+      a[2] = -0.96;  // bang-bang: 6 cm down in 0.5 s
+    } else if (t < 0.5) {
+      a[2] = 0.96;
+    } else if (t < 0.75) {
+      a[1] = 0.6;  // then away from the door at 0.15 m/s
+    }
+    return a;
+  };
+  int contact_steps = 0;
+  double lowest_tip = tip.z();
+  for (int i = 0; i < 150; ++i) {
+    world.step(a_r(i), kDt);
+    const InteractionState& s = world.state();
+    EXPECT_FALSE(s.unwanted_contact) << "step " << i;
+    if (i * kDt < 0.5) {
+      EXPECT_FALSE(s.hook_contact) << "step " << i;  // dropped in clear of everything
+    }
+    if (s.hook_contact) ++contact_steps;
+    lowest_tip = std::min(lowest_tip, s.end_effector.z());
+  }
+  EXPECT_LT(lowest_tip, world.object().handle_top().z() - 0.02);
+  EXPECT_GT(contact_steps, 60);
+  EXPECT_GT(world.state().object_angle, 0.1);
+}
+
+TEST(DoorWorld, GapDistanceReferenceIsBehindTheBar) {
+  DoorWorldParams params;
+  params.object.distance_reference = DoorParams::DistanceReference::gap;
+  DoorWorld gap(params);
+  DoorWorld axis;  // bar_axis, the default
+  const DoorParams& d = params.object;
+  const Eigen::Vector3d top = d.hinge_position + d.handle_top_in_door_frame();
+  const Eigen::Vector3d y = Eigen::Vector3d::UnitY();  // the closed door's normal
+  // The hook tip 2 cm below the bar's top, 2 cm behind or 2 cm in front of the bar's axis.
+  const auto distance = [](DoorWorld& world, const Eigen::Vector3d& tip) {
+    InteractionState x = world.hover_state(0.0);
+    x.body.position = tip - x.body.attitude * world.params().geometry.end_effector();
+    x.reference.position = x.body.position;
+    world.reset(x);
+    return (world.state().end_effector - world.state().object_point).norm();
+  };
+  const Eigen::Vector3d behind = top - 0.02 * Eigen::Vector3d::UnitZ() - 0.02 * y;
+  const Eigen::Vector3d in_front = top - 0.02 * Eigen::Vector3d::UnitZ() + 0.02 * y;
+  EXPECT_NEAR(distance(axis, behind), 0.02, 1e-9);
+  EXPECT_NEAR(distance(axis, in_front), 0.02, 1e-9);
+  const double to_gap = 0.5 * (d.handle_standoff + d.handle_radius);
+  EXPECT_NEAR(distance(gap, behind), to_gap - 0.02, 1e-9);
+  EXPECT_NEAR(distance(gap, in_front), to_gap + 0.02, 1e-9);
+  // The gap line runs from the top of the upper standoff to gap_reach over the bar's top.
+  EXPECT_NEAR(distance(gap, top - to_gap * y + 0.1 * Eigen::Vector3d::UnitZ()),
+              0.1 - d.gap_reach, 1e-9);
+  EXPECT_NEAR(d.gap_bottom_in_door_frame().z(),
+              d.upper_leg_height() + d.handle_leg_radius, 1e-12);
 }
 
 TEST(DoorWorld, StaticPushOnThePanelReportsTheAppliedForce) {

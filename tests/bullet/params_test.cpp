@@ -53,6 +53,11 @@ TEST(BulletParams, DoorFieldsAreChecked) {
   expect_world_rejects<P, W>([](P& p) { p.object.handle_height = 0.7; }, {"handle_height", "0.7"});
   expect_world_rejects<P, W>([](P& p) { p.object.handle_edge_offset = 0.5; },
                              {"handle_edge_offset", "0.5"});
+  expect_world_rejects<P, W>([](P& p) { p.object.handle_leg_inset = 0.08; },
+                             {"handle_leg_inset", "0.08", "handle_length / 2"});
+  expect_world_rejects<P, W>([](P& p) { p.object.handle_leg_inset = -0.01; },
+                             {"handle_leg_inset", "-0.01"});
+  expect_world_rejects<P, W>([](P& p) { p.object.gap_reach = -0.01; }, {"gap_reach", "-0.01"});
   expect_world_rejects<P, W>([](P& p) { p.object.max_angle = 4.0; }, {"max_angle", "4"});
   expect_world_rejects<P, W>(
       [](P& p) { p.object.hinge_position.y() = std::numeric_limits<double>::infinity(); },

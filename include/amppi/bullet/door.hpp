@@ -31,8 +31,13 @@ struct DoorParams {
   double height = 0.75;      ///< panel [m]
   double thickness = 0.018;  ///< panel [m]
   double mass = 3.0;         ///< panel (the handle is massless) [kg]
-  double handle_length = 0.16;      ///< bar length between its standoffs [m]
+  double handle_length = 0.16;      ///< bar length, end to end of its axis [m]
   double handle_standoff = 0.057;   ///< bar axis to the panel's handle side [m]
+  /// Bar end to its standoff's axis, at both ends [m]. With the standoffs at the very ends (0)
+  /// a vertical hook cannot be directly behind the bar without rolling ~30 deg (the upper
+  /// standoff is in its way); set in, the hook drops in behind the bar's top, above the upper
+  /// standoff, as into a cabinet's bar pull (docs/tuning.md).
+  double handle_leg_inset = 0.045;
   double handle_radius = 0.01;      ///< bar collision radius [m]
   double handle_leg_radius = 0.008; ///< standoff collision radius [m]
   double handle_edge_offset = 0.04; ///< bar axis to the free edge [m]
@@ -40,6 +45,18 @@ struct DoorParams {
   double max_angle = std::numbers::pi / 2;  ///< hinge upper limit [rad]
   double hinge_friction = 0.5;  ///< Coulomb friction torque of the hinge [N m]
   double hinge_damping = 0.5;   ///< viscous damping of the hinge [N m s/rad]
+  /// What the world reports as r_o of eq. (19) (InteractionState::object_point).
+  enum class DistanceReference {
+    /// The closest point of the bar's axis, as the paper describes c_d.
+    bar_axis,
+    /// The closest point of the line through the middle of the gap between bar and panel, from
+    /// the top of the upper standoff to `gap_reach` over the bar's top: where a hook that pulls
+    /// the door must be. From the bar's axis, a hook hovering in front of the bar is as close as
+    /// one behind it, and nothing draws a hook that slipped off back behind the bar.
+    gap,
+  };
+  DistanceReference distance_reference = DistanceReference::bar_axis;  ///< r_o of eq. (19)
+  double gap_reach = 0.02;  ///< the gap line's reach over the bar's top [m]
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
@@ -58,6 +75,7 @@ struct DoorParams {
     detail::require_positive(owner, "handle_leg_radius", handle_leg_radius);
     detail::require_positive(owner, "handle_edge_offset", handle_edge_offset);
     detail::require_positive(owner, "max_angle", max_angle);
+    bullet_detail::require_non_negative(owner, "gap_reach", gap_reach);
     bullet_detail::require_non_negative(owner, "hinge_friction", hinge_friction);
     bullet_detail::require_non_negative(owner, "hinge_damping", hinge_damping);
     if (!(handle_standoff > handle_radius)) {
@@ -69,7 +87,12 @@ struct DoorParams {
       detail::fail_parameter(owner, "handle_edge_offset", detail::to_text(handle_edge_offset),
                              "less than width = " + detail::to_text(width));
     }
-    const double half = 0.5 * handle_length + handle_leg_radius;
+    if (!(handle_leg_inset >= 0.0 && handle_leg_inset < 0.5 * handle_length)) {
+      detail::fail_parameter(owner, "handle_leg_inset", detail::to_text(handle_leg_inset),
+                             "in [0, handle_length / 2 = " + detail::to_text(0.5 * handle_length) +
+                                 ")");
+    }
+    const double half = 0.5 * handle_length + std::max(handle_radius, handle_leg_radius);
     if (!(handle_height - half >= 0.0 && handle_height + half <= height)) {
       detail::fail_parameter(owner, "handle_height", detail::to_text(handle_height),
                              "such that the handle lies on the panel, in [" +
@@ -90,6 +113,22 @@ struct DoorParams {
   Eigen::Vector3d handle_top_in_door_frame() const {
     return handle_bottom_in_door_frame() + Eigen::Vector3d(0.0, 0.0, handle_length);
   }
+  /// The lower standoff's axis height above the panel's lower edge [m].
+  double lower_leg_height() const { return handle_height - 0.5 * handle_length + handle_leg_inset; }
+  /// The upper standoff's axis height above the panel's lower edge [m].
+  double upper_leg_height() const { return handle_height + 0.5 * handle_length - handle_leg_inset; }
+  /// The gap line's lower end in O for the closed door (DistanceReference::gap).
+  Eigen::Vector3d gap_bottom_in_door_frame() const {
+    const Eigen::Vector3d top = handle_top_in_door_frame();
+    const double to_gap = 0.5 * (handle_standoff + handle_radius);  // bar axis to mid-gap
+    return {top.x(), top.y() - to_gap, upper_leg_height() + handle_leg_radius};
+  }
+  /// The gap line's upper end in O for the closed door.
+  Eigen::Vector3d gap_top_in_door_frame() const {
+    const Eigen::Vector3d bottom = gap_bottom_in_door_frame();
+    const double top = handle_top_in_door_frame().z() + gap_reach;
+    return {bottom.x(), bottom.y(), std::max(top, bottom.z() + 1e-3)};
+  }
 };
 
 namespace bullet_detail {
@@ -109,16 +148,18 @@ class DoorBody {
         bar_(p.handle_radius, p.handle_length),
         leg_(p.handle_leg_radius, p.handle_standoff),
         bar_bottom_(p.handle_bottom_in_door_frame()),
-        bar_top_(p.handle_top_in_door_frame()) {
+        bar_top_(p.handle_top_in_door_frame()),
+        gap_bottom_(p.gap_bottom_in_door_frame()),
+        gap_top_(p.gap_top_in_door_frame()) {
     btTransform t = btTransform::getIdentity();
     t.setOrigin(btVector3(0.5 * p.width, 0.0, 0.5 * p.height));
     shape_.addChildShape(t, &panel_);  // kPanel
     t.setOrigin(to_bt(0.5 * (bar_bottom_ + bar_top_)));
     shape_.addChildShape(t, &bar_);  // kHandleBar
     const double leg_y = 0.5 * p.thickness + 0.5 * p.handle_standoff;
-    t.setOrigin(btVector3(bar_bottom_.x(), leg_y, bar_bottom_.z()));
+    t.setOrigin(btVector3(bar_bottom_.x(), leg_y, p.lower_leg_height()));
     shape_.addChildShape(t, &leg_);  // kHandleLegLow
-    t.setOrigin(btVector3(bar_top_.x(), leg_y, bar_top_.z()));
+    t.setOrigin(btVector3(bar_top_.x(), leg_y, p.upper_leg_height()));
     shape_.addChildShape(t, &leg_);  // kHandleLegHigh
 
     btRigidBody::btRigidBodyConstructionInfo info(1.0, nullptr, &shape_);
@@ -160,12 +201,13 @@ class DoorBody {
   Eigen::Vector3d handle_bottom() const { return world_point(bar_bottom_); }
   Eigen::Vector3d handle_top() const { return world_point(bar_top_); }
 
-  /// The point of the bar's axis closest to p (r_o of eq. 19).
+  /// r_o of eq. (19) for the point p: the closest point of the bar's axis or of the gap line
+  /// (DoorParams::distance_reference).
   Eigen::Vector3d closest_point(const Eigen::Vector3d& point) const {
-    const Eigen::Vector3d a = handle_bottom();
-    const Eigen::Vector3d ab = handle_top() - a;
-    const double s = std::clamp((point - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
-    return a + s * ab;
+    if (p_.distance_reference == DoorParams::DistanceReference::bar_axis) {
+      return closest_on_segment(handle_bottom(), handle_top(), point);
+    }
+    return closest_on_segment(world_point(gap_bottom_), world_point(gap_top_), point);
   }
 
   /// A level pose in front of the handle: rod along -normal, hook tip at the bar's centre
@@ -185,6 +227,12 @@ class DoorBody {
   Eigen::Vector3d world_point(const Eigen::Vector3d& in_o) const {
     return to_eigen(body_->getWorldTransform() * to_bt(in_o));
   }
+  static Eigen::Vector3d closest_on_segment(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                            const Eigen::Vector3d& point) {
+    const Eigen::Vector3d ab = b - a;
+    const double s = std::clamp((point - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    return a + s * ab;
+  }
 
   DoorParams p_;
   btBoxShape panel_;
@@ -192,6 +240,7 @@ class DoorBody {
   btCapsuleShape leg_;  // along y
   btCompoundShape shape_{true, 4};
   Eigen::Vector3d bar_bottom_, bar_top_;  // in O
+  Eigen::Vector3d gap_bottom_, gap_top_;  // in O, DistanceReference::gap
   std::unique_ptr<btRigidBody> body_;
   std::unique_ptr<RevoluteJoint> joint_;
 };
