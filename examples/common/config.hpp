@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <initializer_list>
 #include <limits>
 #include <type_traits>
 #include <set>
@@ -146,6 +147,18 @@ class Config {
       }
     }
     return v;
+  }
+
+  /// A string that must be one of `choices`; a ConfigError naming the key otherwise.
+  std::string get_choice(const std::string& key, const std::string& fallback,
+                         std::initializer_list<const char*> choices) {
+    const std::string v = get<std::string>(key, fallback);
+    std::string list;
+    for (const char* option : choices) {
+      if (v == option) return v;
+      list += std::string(list.empty() ? "" : " or ") + "\"" + option + "\"";
+    }
+    fail(key, "\"" + v + "\"", list);
   }
 
   /// Throws ConfigError for any key in the file or on the command line that no get() read.

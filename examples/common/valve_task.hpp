@@ -43,18 +43,6 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   const double retreat_max = c.get<double>("task.retreat_max_time", 6.0, positive());
   const FreeFlightWeights free_weights = read_free_flight_weights(c);
 
-  // One of `choices`, or a ConfigError naming the key.
-  const auto choice = [&c](const std::string& key, const std::string& fallback,
-                           std::initializer_list<const char*> choices) {
-    const std::string v = c.get<std::string>(key, fallback);
-    std::string list;
-    for (const char* option : choices) {
-      if (v == option) return v;
-      list += std::string(list.empty() ? "" : " or ") + "\"" + option + "\"";
-    }
-    throw ConfigError(c.source() + ": " + key + " = \"" + v + "\" (it should be " + list + ")");
-  };
-
   // Table II's valve column, and where we depart from it (docs/tuning.md lists the same, with
   // the runs that measured each; every departure has its key, so the paper's value is one
   // --set away).
@@ -77,8 +65,8 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   // (0 rad in 30 s), at Q_o = 10 the hook waited between two spokes and never pushed one.
   auto& object = interaction_cost.term<ObjectCost>();
   object.weight = c.get<double>("weights.valve.Q_o", 30.0, non_negative());
-  const bool absolute =
-      choice("weights.valve.object_shape", "absolute", {"absolute", "quadratic"}) == "absolute";
+  const bool absolute = c.get_choice("weights.valve.object_shape", "absolute",
+                                     {"absolute", "quadratic"}) == "absolute";
   object.shape = absolute ? ObjectCost::Shape::absolute : ObjectCost::Shape::quadratic;
   auto& distance = interaction_cost.term<DistanceCost>();
   distance.weight = c.get<double>("weights.valve.Q_d", 100.0, non_negative());
@@ -87,7 +75,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   // on the axis): d < d_min = 0.08 m is then a ball inside the 0.11 m rim, over the spokes.
   // "rim": to the rim's centre line (ValveWorld's object_point), where d < d_min also holds
   // above and outside the wheel; a hook that slipped off hovered there, with no pull back in.
-  const bool to_hub = choice("weights.valve.distance_to", "hub", {"hub", "rim"}) == "hub";
+  const bool to_hub = c.get_choice("weights.valve.distance_to", "hub", {"hub", "rim"}) == "hub";
   // Plus Q_v (z_EE - z_o)^2, Q_v = 2000 /m^2 (Table II has no such term; the authors' valve
   // code has it): the ball round the hub also holds the hook over the hub and the spokes,
   // touching nothing, where nothing else draws it down; z_o is `hook_height` below the valve
@@ -117,7 +105,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   };
   const Eigen::Vector3d x_v(std::cos(w.object.heading), std::sin(w.object.heading), 0.0);
   const Eigen::Vector3d inside = w.object.centre - insert_radius * x_v + insert_depth * up;
-  const std::string approach_from = choice("task.approach_from", "side", {"side", "above"});
+  const std::string approach_from = c.get_choice("task.approach_from", "side", {"side", "above"});
   // "side": the hook 5 cm above the rim, just outside it (the distance and vertical terms then
   // draw it in over the rim); "above": down into the wheel between two spokes.
   const bool above = approach_from == "above";

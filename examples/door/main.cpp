@@ -37,6 +37,15 @@ DoorScenario make_scenario(Config& c) {
   w.object.hinge_friction = c.get<double>("door.hinge_friction", w.object.hinge_friction, non_negative());
   w.object.hinge_damping = c.get<double>("door.hinge_damping", w.object.hinge_damping, non_negative());
   w.object.mass = c.get<double>("door.mass", w.object.mass, positive());
+  w.object.handle_leg_inset =
+      c.get<double>("door.handle_leg_inset", w.object.handle_leg_inset, non_negative());
+  // r_o of eq. (19) in the middle of the gap behind the bar, not on the bar's axis: from the
+  // axis, a hook that slipped off and hovers in front of the bar is within d_min as much as one
+  // behind it, and nothing draws it back (seeds 2, 4, 8 of 10 stopped at 66-85 deg).
+  const bool distance_to_gap =
+      c.get_choice("weights.door.distance_to", "gap", {"gap", "bar"}) == "gap";
+  w.object.distance_reference = distance_to_gap ? DoorParams::DistanceReference::gap
+                                                : DoorParams::DistanceReference::bar_axis;
   read_physics(c, w.physics);
   c.validated("door", [&] { w.validate(); });
 
@@ -57,9 +66,18 @@ DoorScenario make_scenario(Config& c) {
   auto& object = interaction.term<ObjectCost>();
   object.weight = c.get<double>("weights.door.Q_o", 150.0, non_negative());
   object.reference = o_star;
+  // c_o = Q_o |o - o*| (as for the valve), not eq. (18)'s square: 8 deg short of o*, the square
+  // is 2.9 per step while the 1.5-3 N that moves the door against its hinge costs Q_f f^2 = 2-9,
+  // and the hook rested behind the bar with the door at 82 deg (seed 4).
+  const bool absolute = c.get_choice("weights.door.object_shape", "absolute",
+                                     {"absolute", "quadratic"}) == "absolute";
+  object.shape = absolute ? ObjectCost::Shape::absolute : ObjectCost::Shape::quadratic;
   auto& distance = interaction.term<DistanceCost>();
   distance.weight = c.get<double>("weights.door.Q_d", 100.0, non_negative());
-  distance.threshold = c.get<double>("weights.door.d_min", 0.03, non_negative());
+  // Table II's 3 cm from the bar's axis; from the middle of the 4.7 cm gap, a hook pulling on
+  // the bar is 1.1 cm away and one in front of it at least 5 cm.
+  distance.threshold =
+      c.get<double>("weights.door.d_min", distance_to_gap ? 0.015 : 0.03, non_negative());
   interaction.term<ForceCost>().weight = c.get<double>("weights.door.Q_f", 1.0, non_negative());
   interaction.term<OrthogonalityCost>().weight =
       c.get<double>("weights.door.Q_or", 100.0, non_negative());
@@ -67,14 +85,16 @@ DoorScenario make_scenario(Config& c) {
   interaction.term<TiltCost>().weight = c.get<double>("weights.door.Q_tilt", 50.0, non_negative());
 
   // Poses from the door's geometry: the hook comes level with the top of the handle and
-  // passes over it into the gap between bar and panel (both are vertical: only from above can
-  // the hook get behind the bar, cf. the paper's roll); the retreat backs off and up.
+  // passes over it into the gap between bar and panel, its tip 2.5 cm below the bar's top:
+  // 4.5 mm over the upper standoff, the rod 7.5 mm over the bar (at 3 cm the rod grazed the bar
+  // at seed 23). With the standoffs at the bar's ends (door.handle_leg_inset = 0) only the
+  // paper's roll gets a hook behind the bar. The retreat backs off and up.
   DoorWorld probe(w);
   const auto& door = probe.object();
   const Eigen::Vector3d normal = door.normal();
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   const double above = c.get<double>("task.hook_above_handle", 0.035, non_negative());
-  const double below = c.get<double>("task.hook_below_handle_top", 0.03, non_negative());
+  const double below = c.get<double>("task.hook_below_handle_top", 0.025, non_negative());
   // The middle of the gap between the panel's face and the bar's surface.
   const double to_gap =
       w.object.handle_radius + 0.5 * (w.object.handle_standoff - w.object.handle_radius);
@@ -85,7 +105,7 @@ DoorScenario make_scenario(Config& c) {
     return with_hook_at(level, w.geometry, tip);
   };
   const InteractionState start = hook_at(gap_top + start_distance * normal);
-  // Two waypoints: over the gap, then down into it (the hook's top stays above the top leg).
+  // Two waypoints: over the gap, then down into it (the rod stays clear over the bar).
   const InteractionState over_gap = hook_at(gap_top);
   const InteractionState approach = hook_at(gap - below * up);
   s.task.name = "door";
@@ -94,8 +114,27 @@ DoorScenario make_scenario(Config& c) {
   const auto free_flight = [=](const InteractionState& goal) {
     return free_flight_cost(interaction, goal, free_weights);
   };
-  const DoorCost over_gap_cost = free_flight(over_gap);
-  const DoorCost approach_cost = free_flight(approach);
+  // The approach waypoints are hook positions with millimetres to spare: the body pose cost
+  // alone leaves the hook ~2 cm off (a 0.7 deg pitch is 7 mm at the rod's end), so eq. (19)
+  // measured from the waypoint, with d_min = 0, pulls the hook itself there.
+  const double hook_weight = c.get<double>("task.approach_hook_weight", 100.0, non_negative());
+  const auto hook_goal = [&](const InteractionState& goal) {
+    return Eigen::Vector3d(goal.body.position + goal.body.attitude * w.geometry.end_effector());
+  };
+  const auto approach_to = [=](const InteractionState& goal) {
+    DoorCost cost = free_flight(goal);
+    if (hook_weight > 0.0) {
+      cost.set_weight("distance", 1.0);
+      auto& hook = cost.term<DistanceCost>();
+      hook.weight = hook_weight;
+      hook.threshold = 0.0;
+      hook.point = hook_goal(goal);
+    }
+    return cost;
+  };
+  const DoorCost over_gap_cost = approach_to(over_gap);
+  const DoorCost approach_cost = approach_to(approach);
+  const Eigen::Vector3d over_gap_hook = hook_goal(over_gap);
   auto over_gap_reached = std::make_shared<bool>(false);
   // The retreat pose is fixed when the retreat begins: lift the hook over the handle, then
   // back off along the rod, keeping the attitude.
@@ -104,7 +143,7 @@ DoorScenario make_scenario(Config& c) {
   s.task.cost_for_mode = [=](Mode m, double, const InteractionState& x) {
     if (m == Mode::interaction) return interaction;
     if (m == Mode::approach) {
-      if ((x.body.position - over_gap.body.position).norm() < 0.02) *over_gap_reached = true;
+      if ((x.end_effector - over_gap_hook).norm() < 0.015) *over_gap_reached = true;
       return *over_gap_reached ? approach_cost : over_gap_cost;
     }
     if (!*retreat_goal) {
@@ -120,8 +159,8 @@ DoorScenario make_scenario(Config& c) {
   // under the gap's width.
   const double insert_tolerance = c.get<double>("task.insert_tolerance", 0.01, positive());
   Rule approach_rule{.min_time = 1.0, .max_time = approach_max, .hold_time = 0.3,
-                     .criterion = [goal = approach.body.position +
-                                          approach.body.attitude * w.geometry.end_effector(),
+                     // A Vector3d: an Eigen expression here would refer to dead temporaries.
+                     .criterion = [goal = hook_goal(approach),
                                    insert_tolerance](const InteractionState& x, double) {
                        return (x.end_effector - goal).norm() < insert_tolerance;
                      }};
