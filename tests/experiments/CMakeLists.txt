@@ -4,10 +4,14 @@
 # disturbances, cut short only where a passing run does not need the time: a reference not
 # reached gives up after 15 s (default 25 s), and the disturbance run's interaction ends about
 # 3 s after the third resume window (35 s; default 40 s). About 30-60 s each on 2 cores.
+# The door runs at two solver seeds: 0, and 4, where the door stopped at 82 deg before the
+# fixes of docs/tuning.md (its log is not plotted).
 set(out ${CMAKE_CURRENT_BINARY_DIR})
 if(TARGET amppi_door)
   add_test(NAME experiment_door
     COMMAND amppi_door --quiet --output ${out}/door.csv)
+  add_test(NAME experiment_door_seed4
+    COMMAND amppi_door --quiet --output ${out}/door_seed4.csv --set solver.seed=4)
   add_test(NAME experiment_valve
     COMMAND amppi_valve --quiet --output ${out}/valve.csv
             --set task.rotation_timeout=15)
@@ -16,6 +20,7 @@ if(TARGET amppi_door)
             --set task.interaction_duration=35)
   set_tests_properties(experiment_door experiment_valve experiment_valve_disturbance
     PROPERTIES TIMEOUT 1200 LABELS experiment FIXTURES_SETUP experiment_logs)
+  set_tests_properties(experiment_door_seed4 PROPERTIES TIMEOUT 1200 LABELS experiment)
   # The plot script renders the figures from those logs.
   find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
   if(SYSTEM_PYTHON3)
