@@ -316,11 +316,14 @@ BENCHMARK(BM_DoorSolverRollouts)
 /// The paper's update: 20 rollouts x 10 iterations x 66 steps from the hook engaged behind the
 /// handle, the planner running as in the loop (a new update every 0.1 s of plan time from the
 /// same start, so the warm start shifts and the cache is re-simulated). Reports the median and
-/// the 90th percentile of the update time over the iterations.
+/// the 90th percentile of the update time over the iterations. grip: 0, the hook rolled in
+/// between the standoffs (the paper's insertion); 1, dropped in behind the bar's top (the door
+/// example's).
 void BM_PaperUpdate(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
   DoorWorld model;
-  const InteractionState x0 = testing::hooked_door_state(model);
+  const InteractionState x0 = state.range(1) == 0 ? testing::hooked_door_state(model)
+                                                  : testing::dropped_in_door_state(model);
   model.reset(x0);
   Solver<DoorWorld, DoorCost> solver(model, DoorCost{}, paper_config(20, 10, threads));
   std::vector<double> ms;
@@ -339,7 +342,8 @@ void BM_PaperUpdate(benchmark::State& state) {
   state.counters["p90_ms"] = ms[ms.size() * 9 / 10];
   state.counters["contact"] = solver.rollout()[kHorizon / 2].hook_contact ? 1.0 : 0.0;
 }
-BENCHMARK(BM_PaperUpdate)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()
+BENCHMARK(BM_PaperUpdate)->ArgNames({"threads", "grip"})
+    ->Args({1, 0})->Args({2, 0})->Args({1, 1})->Args({2, 1})->UseRealTime()
     ->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 }  // namespace

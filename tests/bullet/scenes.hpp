@@ -1,6 +1,7 @@
 // Starting states for the Bullet worlds' tests and benchmarks: the hook behind the door's handle
-// (the AM rolled so that the vertical hook reaches behind the vertical bar), the hook inside the
-// valve wheel, and random reference-acceleration sequences.
+// (the AM rolled so that the vertical hook reaches behind the vertical bar, or level with the
+// hook dropped in behind the bar's top), the hook inside the valve wheel, and random
+// reference-acceleration sequences.
 #pragma once
 
 #include <cmath>
@@ -62,6 +63,25 @@ inline InteractionState hooked_valve_state(const ValveWorld& world,
   x.body.position = v.centre + r_wv * (tip - g.end_effector());
   x.body.linear_velocity.setZero();
   x.body.angular_velocity.setZero();
+  x.reference = ReferenceState{};
+  x.reference.position = x.body.position;
+  x.reference.attitude = x.body.attitude;
+  x.object_angle = 0.0;
+  x.object_rate = 0.0;
+  return x;
+}
+
+/// The door example's grip: the AM level with its rod along -y_O, the hook dropped in behind
+/// the bar's top, its tip in the middle of the gap between bar and panel, `depth` below the bar's
+/// top (with the default handle: 4.5 mm over the upper standoff, the rod 7.5 mm over the bar).
+/// At rest, the reference on it.
+inline InteractionState dropped_in_door_state(const DoorWorld& world, double depth = 0.025) {
+  const DoorParams& d = world.params().object;
+  const Eigen::Vector3d top = d.handle_top_in_door_frame();
+  const Eigen::Vector3d tip_in_o(top.x(), d.gap_bottom_in_door_frame().y(), top.z() - depth);
+  InteractionState x = world.hover_state(0.0);  // level, rod along -normal (closed door)
+  x.body.position = d.hinge_position + bullet_detail::heading_rotation(d.heading) * tip_in_o -
+                    x.body.attitude * world.params().geometry.end_effector();
   x.reference = ReferenceState{};
   x.reference.position = x.body.position;
   x.reference.attitude = x.body.attitude;
