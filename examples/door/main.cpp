@@ -41,7 +41,8 @@ DoorScenario make_scenario(Config& c) {
       c.get<double>("door.handle_leg_inset", w.object.handle_leg_inset, non_negative());
   // r_o of eq. (19) in the middle of the gap behind the bar, not on the bar's axis: from the
   // axis, a hook that slipped off and hovers in front of the bar is within d_min as much as one
-  // behind it, and nothing draws it back (seeds 2, 4, 8 of 10 stopped at 66-85 deg).
+  // behind it, and nothing draws it back (docs/tuning.md: with eq. (18)'s square, 7 of 10 seeds
+  // passed from the axis, 9 of 10 from the gap).
   const bool distance_to_gap =
       c.get_choice("weights.door.distance_to", "gap", {"gap", "bar"}) == "gap";
   w.object.distance_reference = distance_to_gap ? DoorParams::DistanceReference::gap
@@ -115,7 +116,7 @@ DoorScenario make_scenario(Config& c) {
     return free_flight_cost(interaction, goal, free_weights);
   };
   // The approach waypoints are hook positions with millimetres to spare: the body pose cost
-  // alone leaves the hook ~2 cm off (a 0.7 deg pitch is 7 mm at the rod's end), so eq. (19)
+  // alone left the hook 1.5-4 cm off (a 0.7 deg pitch is 7 mm at the rod's end), so eq. (19)
   // measured from the waypoint, with d_min = 0, pulls the hook itself there.
   const double hook_weight = c.get<double>("task.approach_hook_weight", 100.0, non_negative());
   const auto hook_goal = [&](const InteractionState& goal) {
