@@ -97,9 +97,7 @@ DoorScenario make_scenario(Config& c) {
   const double above = c.get<double>("task.hook_above_handle", 0.035, non_negative());
   const double below = c.get<double>("task.hook_below_handle_top", 0.025, non_negative());
   // The middle of the gap between the panel's face and the bar's surface.
-  const double to_gap =
-      w.object.handle_radius + 0.5 * (w.object.handle_standoff - w.object.handle_radius);
-  const Eigen::Vector3d gap = door.handle_top() - to_gap * normal;
+  const Eigen::Vector3d gap = door.handle_top() - w.object.gap_offset() * normal;
   const Eigen::Vector3d gap_top = gap + above * up;
   const InteractionState level = probe.hover_state(0.0);  // level, rod along -normal
   const auto hook_at = [&](const Eigen::Vector3d& tip) {

@@ -151,11 +151,8 @@ TEST(DoorWorld, HookDroppedInBehindTheBarsTopThenPulledOpensTheDoor) {
   DoorWorld world;
   const DoorParams& d = world.params().object;
   const Eigen::Vector3d gap_top = d.hinge_position + d.gap_top_in_door_frame();  // closed door
-  InteractionState x = world.hover_state(0.0);
   const Eigen::Vector3d tip = gap_top + Eigen::Vector3d(0.0, 0.0, 0.035 - d.gap_reach);
-  x.body.position = tip - x.body.attitude * world.params().geometry.end_effector();
-  x.reference.position = x.body.position;
-  world.reset(x);
+  world.reset(testing::level_with_tip_at(world, tip));
   EXPECT_FALSE(world.state().hook_contact);
   const auto a_r = [](int i) {
     Vector6d a = Vector6d::Zero();
@@ -196,10 +193,7 @@ TEST(DoorWorld, GapDistanceReferenceIsBehindTheBar) {
   const Eigen::Vector3d y = Eigen::Vector3d::UnitY();  // the closed door's normal
   // The hook tip 2 cm below the bar's top, 2 cm behind or 2 cm in front of the bar's axis.
   const auto distance = [](DoorWorld& world, const Eigen::Vector3d& tip) {
-    InteractionState x = world.hover_state(0.0);
-    x.body.position = tip - x.body.attitude * world.params().geometry.end_effector();
-    x.reference.position = x.body.position;
-    world.reset(x);
+    world.reset(testing::level_with_tip_at(world, tip));
     return (world.state().end_effector - world.state().object_point).norm();
   };
   const Eigen::Vector3d behind = top - 0.02 * Eigen::Vector3d::UnitZ() - 0.02 * y;

@@ -16,6 +16,30 @@
 
 namespace amppi::testing {
 
+/// `x` (a world's hover_state()) moved to the pose (attitude, position) and at rest: zero twist,
+/// the reference on the pose, the object at 0 and still.
+inline InteractionState at_rest(InteractionState x, const Eigen::Matrix3d& attitude,
+                                const Eigen::Vector3d& position) {
+  x.body.attitude = attitude;
+  x.body.position = position;
+  x.body.linear_velocity.setZero();
+  x.body.angular_velocity.setZero();
+  x.reference = ReferenceState{};
+  x.reference.position = x.body.position;
+  x.reference.attitude = x.body.attitude;
+  x.object_angle = 0.0;
+  x.object_rate = 0.0;
+  return x;
+}
+
+/// The AM level in front of the closed door, its rod along -normal (as hover_state()), at rest
+/// with the hook tip at `tip` (F_W).
+inline InteractionState level_with_tip_at(const DoorWorld& world, const Eigen::Vector3d& tip) {
+  const InteractionState hover = world.hover_state(0.0);
+  const Eigen::Matrix3d& r_b = hover.body.attitude;
+  return at_rest(hover, r_b, tip - r_b * world.params().geometry.end_effector());
+}
+
 /// The AM with its rod along -y_O (facing the closed door), rolled by `roll` about the rod so
 /// that the hook tilts towards +x_O, its top beside the bar (on the hinge side, clear of it) and
 /// its lower end behind the bar, between the bar and the panel. At rest, the reference on it.
@@ -36,17 +60,8 @@ inline InteractionState hooked_door_state(const DoorWorld& world,
                               Eigen::Vector3d(0.0, 0.0, 0.5 * d.handle_length);
   // The hook's top (the rod's end) in O.
   const Eigen::Vector3d top(bar.x() - 0.02, 0.5 * d.thickness + 0.026, bar.z() + 0.025);
-  InteractionState x = world.hover_state();
-  x.body.attitude = r_wo * r_ob;
-  x.body.position = d.hinge_position + r_wo * (top - g.rod_length * r_ob.col(0));
-  x.body.linear_velocity.setZero();
-  x.body.angular_velocity.setZero();
-  x.reference = ReferenceState{};
-  x.reference.position = x.body.position;
-  x.reference.attitude = x.body.attitude;
-  x.object_angle = 0.0;
-  x.object_rate = 0.0;
-  return x;
+  return at_rest(world.hover_state(), r_wo * r_ob,
+                 d.hinge_position + r_wo * (top - g.rod_length * r_ob.col(0)));
 }
 
 /// The AM level with its rod along +x_V over the rim, the hook hanging into the wheel between
@@ -58,17 +73,7 @@ inline InteractionState hooked_valve_state(const ValveWorld& world,
   const AerialManipulatorGeometry& g = world.params().geometry;
   const Eigen::Matrix3d r_wv = bullet_detail::heading_rotation(v.heading);
   const Eigen::Vector3d tip(0.075 * std::cos(angle), 0.075 * std::sin(angle), -0.01);
-  InteractionState x = world.hover_state();
-  x.body.attitude = r_wv;
-  x.body.position = v.centre + r_wv * (tip - g.end_effector());
-  x.body.linear_velocity.setZero();
-  x.body.angular_velocity.setZero();
-  x.reference = ReferenceState{};
-  x.reference.position = x.body.position;
-  x.reference.attitude = x.body.attitude;
-  x.object_angle = 0.0;
-  x.object_rate = 0.0;
-  return x;
+  return at_rest(world.hover_state(), r_wv, v.centre + r_wv * (tip - g.end_effector()));
 }
 
 /// The door example's grip: the AM level with its rod along -y_O, the hook dropped in behind
@@ -78,16 +83,9 @@ inline InteractionState hooked_valve_state(const ValveWorld& world,
 inline InteractionState dropped_in_door_state(const DoorWorld& world, double depth = 0.025) {
   const DoorParams& d = world.params().object;
   const Eigen::Vector3d top = d.handle_top_in_door_frame();
-  const Eigen::Vector3d tip_in_o(top.x(), d.gap_bottom_in_door_frame().y(), top.z() - depth);
-  InteractionState x = world.hover_state(0.0);  // level, rod along -normal (closed door)
-  x.body.position = d.hinge_position + bullet_detail::heading_rotation(d.heading) * tip_in_o -
-                    x.body.attitude * world.params().geometry.end_effector();
-  x.reference = ReferenceState{};
-  x.reference.position = x.body.position;
-  x.reference.attitude = x.body.attitude;
-  x.object_angle = 0.0;
-  x.object_rate = 0.0;
-  return x;
+  const Eigen::Vector3d tip_in_o(top.x(), top.y() - d.gap_offset(), top.z() - depth);
+  return level_with_tip_at(
+      world, d.hinge_position + bullet_detail::heading_rotation(d.heading) * tip_in_o);
 }
 
 /// hooked_door_state() with the reference moving away from the door (along +y_O) at `speed`:

@@ -117,11 +117,12 @@ struct DoorParams {
   double lower_leg_height() const { return handle_height - 0.5 * handle_length + handle_leg_inset; }
   /// The upper standoff's axis height above the panel's lower edge [m].
   double upper_leg_height() const { return handle_height + 0.5 * handle_length - handle_leg_inset; }
+  /// The bar's axis to the middle of the gap between the bar's surface and the panel [m].
+  double gap_offset() const { return 0.5 * (handle_standoff + handle_radius); }
   /// The gap line's lower end in O for the closed door (DistanceReference::gap).
   Eigen::Vector3d gap_bottom_in_door_frame() const {
     const Eigen::Vector3d top = handle_top_in_door_frame();
-    const double to_gap = 0.5 * (handle_standoff + handle_radius);  // bar axis to mid-gap
-    return {top.x(), top.y() - to_gap, upper_leg_height() + handle_leg_radius};
+    return {top.x(), top.y() - gap_offset(), upper_leg_height() + handle_leg_radius};
   }
   /// The gap line's upper end in O for the closed door.
   Eigen::Vector3d gap_top_in_door_frame() const {

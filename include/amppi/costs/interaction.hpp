@@ -23,10 +23,10 @@ namespace amppi {
 
 /// c_o = Q_o (o - o*)^2, eq. (18) with n_o = 1; or Q_o |o - o*| with `shape` = absolute.
 ///
-/// The valve task uses the absolute error, as the paper's authors' valve code does: the
-/// quadratic's pull vanishes near o*, and a few tenths of a radian short of it what turning
-/// the valve on gains no longer pays for the contact force (eq. 20) it takes, so the planner
-/// lets the hook hover and the valve stops short; |o - o*| pulls as hard at 0.2 rad as at 6.
+/// The valve and door tasks use the absolute error, as the paper's authors' valve code does:
+/// the quadratic's pull vanishes near o*, and a few tenths of a radian short of it what moving
+/// the object on gains no longer pays for the contact force (eq. 20) it takes, so the planner
+/// lets the hook rest and the object stops short; |o - o*| pulls as hard at 0.2 rad as at 6.
 struct ObjectCost {
   /// How the error is weighted.
   enum class Shape {
@@ -48,8 +48,9 @@ struct ObjectCost {
 };
 
 /// c_d = 0 if d < d_min, else Q_d (d - d_min), eq. (19), with d = |r_EE - r_o| and r_o the
-/// world's object point (x.object_point: the closest point of the handle's bar axis, door, or
-/// of the rim's centre line, valve), or a fixed point when `point` is set.
+/// world's object point (x.object_point: the closest point of the handle's bar axis or of the
+/// gap behind it, door, see DoorParams::DistanceReference; of the rim's centre line, valve), or
+/// a fixed point when `point` is set.
 ///
 /// The valve task sets `point` on the axis, just below the hub (the paper's authors measure the
 /// hook's distance to the valve's link frame, on the axis): Table II's d_min = 0.08 m is then a
