@@ -16,23 +16,13 @@
 #include <Eigen/Core>
 
 #include "amppi/core/lanes.hpp"
+#include "amppi/core/target_clones.hpp"
 #include "amppi/lie/so3.hpp"
 #include "amppi/models/free_flight.hpp"
 
-// Function multiversioning for the batched step: in a portable (baseline x86-64) build, GCC
-// compiles step() twice, for AVX2 and for the baseline, and the loader picks the one the CPU
-// runs (an ifunc, so GCC on x86-64 Linux only). AVX2 without FMA: the clone rounds exactly as
-// the scalar model does. Measured here: ~110 ns per rollout-step against ~190 for baseline code
-// and ~430 for the scalar model. Define AMPPI_BATCH_CLONES (empty) to turn it off.
-#if !defined(AMPPI_BATCH_CLONES)
-// Not under ThreadSanitizer, whose runtime is not up yet when the loader runs ifunc resolvers.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && \
-    !defined(__AVX2__) && !defined(__SANITIZE_THREAD__)
-#define AMPPI_BATCH_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define AMPPI_BATCH_CLONES
-#endif
-#endif
+// The batched step is compiled for AVX2 and for the baseline in a portable build
+// (AMPPI_TARGET_CLONES, amppi/core/target_clones.hpp). Measured here: ~110 ns per rollout-step
+// against ~190 for baseline code and ~430 for the scalar model.
 
 namespace amppi {
 
@@ -178,7 +168,7 @@ AMPPI_LANES_INLINE Eigen::Matrix3d get_lane(const M3<W>& m, int l) {
 /// advances lane l under *u[l], read(l, x) writes lane l's state.
 class FreeFlightModel::Batch {
  public:
-  /// Rollouts per batch: four doubles, one AVX2 register (see AMPPI_BATCH_CLONES).
+  /// Rollouts per batch: four doubles, one AVX2 register (see AMPPI_TARGET_CLONES).
   static constexpr int lanes = 4;
   using State = FreeFlightModel::State;  ///< One lane's state, as the scalar model's.
   using Input = FreeFlightModel::Input;  ///< One lane's input a_r.
@@ -221,7 +211,7 @@ class FreeFlightModel::Batch {
   }
 
   /// One planner step of length dt, lane l under *a_r[l] (eq. 15; FreeFlightModel::step).
-  AMPPI_BATCH_CLONES void step(const std::array<const Input*, lanes>& a_r, double dt) {
+  AMPPI_TARGET_CLONES void step(const std::array<const Input*, lanes>& a_r, double dt) {
     for (int i = 0; i < 6; ++i) {
       for (int l = 0; l < lanes; ++l) ref_acceleration_[i].set(l, (*a_r[l])[i]);
     }
