@@ -120,6 +120,35 @@ void BM_FreeFlightCostStage(benchmark::State& state) {
 }
 BENCHMARK(BM_FreeFlightCostStage);
 
+/// FreeFlightCost's batched stage (amppi::BatchCostFor), all Batch::lanes lanes at once, as the
+/// solver calls it after each batched step; ns_per_lane is comparable with
+/// BM_FreeFlightCostStage plus the per-lane read() the scalar path needs.
+void BM_FreeFlightBatchCostStage(benchmark::State& state) {
+  using Batch = amppi::FreeFlightModel::Batch;
+  const amppi::FreeFlightCost cost(Vector3d(2, 0, 1), amppi::so3::exp(Vector3d(0, 0, M_PI / 2)));
+  const amppi::FreeFlightModel model;
+  Batch batch(model);
+  batch.reset(moving_state());
+  std::array<Vector6d, Batch::lanes> a;
+  std::array<const Vector6d*, Batch::lanes> u;
+  for (std::size_t l = 0; l < a.size(); ++l) {
+    a[l] << 0.2, -0.1 * static_cast<double>(l), 0.05, 0.1, 0.0, -0.2;
+    u[l] = &a[l];
+  }
+  batch.step(u, 0.015);  // lanes apart
+  std::int64_t calls = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(batch);
+    auto c = cost.stage(batch, u, 0.0);
+    benchmark::DoNotOptimize(c);
+    ++calls;
+  }
+  state.counters["ns_per_lane"] =
+      benchmark::Counter(static_cast<double>(calls * Batch::lanes),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_FreeFlightBatchCostStage);
+
 /// One solver update (1 iteration of K = 1000 rollouts, N = 66); reports closed-loop
 /// sample-steps per second (K N per update, the model's controller periods inside each).
 /// Arguments: threads, controller substeps, whether to use FreeFlightModel::Batch.

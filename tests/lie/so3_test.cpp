@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -192,6 +194,53 @@ TEST(So3, SeriesBranchesJoinTheClosedFormsContinuously) {
                       amppi::so3::right_jacobian_inverse(above)),
               1e-14)
         << t;
+  }
+}
+
+double ulps_apart(double a, double b) {
+  if (a == b) return 0.0;
+  return std::abs(a - b) / std::abs(std::nextafter(b, INFINITY) - b);
+}
+
+TEST(So3, Atan2UpperIsWithinThreeUlpOfStdAtan2) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  double worst = 0.0;
+  for (int i = 0; i < 400000; ++i) {
+    double y = std::abs(uniform(rng));
+    double x = uniform(rng);
+    if (i % 4 == 1) y *= 1e-7;                  // near 0 and near pi
+    if (i % 4 == 2) x *= 1e-9;                  // near pi/2
+    if (i % 4 == 3) y = std::ldexp(y, -(i % 900));  // tiny angles, down to subnormal ratios
+    worst = std::max(worst, ulps_apart(amppi::so3::atan2_upper(y, x), std::atan2(y, x)));
+  }
+  EXPECT_LE(worst, 3.0);
+  // Octant and quadrant edges, exact.
+  constexpr double pi = std::numbers::pi;
+  EXPECT_EQ(amppi::so3::atan2_upper(0.0, 1.0), 0.0);
+  EXPECT_EQ(amppi::so3::atan2_upper(0.0, -1.0), pi);
+  EXPECT_EQ(amppi::so3::atan2_upper(1.0, 0.0), pi / 2);
+  EXPECT_NEAR(amppi::so3::atan2_upper(1.0, 1.0), pi / 4, 1e-16);
+  EXPECT_NEAR(amppi::so3::atan2_upper(1.0, -1.0), 3 * pi / 4, 4e-16);
+  EXPECT_EQ(amppi::so3::atan2_upper(0.0, 0.0), 0.0);
+  EXPECT_EQ(amppi::so3::atan2_upper(1.0, std::numeric_limits<double>::infinity()), 0.0);
+  EXPECT_TRUE(std::isnan(amppi::so3::atan2_upper(std::nan(""), 1.0)));
+  EXPECT_TRUE(std::isnan(amppi::so3::atan2_upper(0.5, std::nan(""))));
+}
+
+TEST(So3, AngleBetweenIsTheNormOfLogFromZeroToPi) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  for (const double angle : {0.0, 1e-9, 1e-4, 0.3, 1.0, 2.0, 3.0, 3.14159, std::numbers::pi}) {
+    for (int i = 0; i < 20; ++i) {
+      const Vector3d axis = Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+      const Matrix3d r_a = amppi::so3::exp(Vector3d(normal(rng), normal(rng), normal(rng)));
+      const Matrix3d r_b = r_a * amppi::so3::exp(angle * axis);
+      EXPECT_NEAR(amppi::so3::angle_between(r_a, r_b), angle, 1e-12)
+          << "angle " << angle;
+      EXPECT_NEAR(amppi::so3::angle_between(r_a, r_b), amppi::so3::log(r_a.transpose() * r_b).norm(),
+                  1e-12);
+    }
   }
 }
 

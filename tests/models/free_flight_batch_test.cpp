@@ -1,13 +1,15 @@
 // FreeFlightModel::Batch against the scalar FreeFlightModel it transliterates: every lane follows
 // its own scalar model (to the bit without fused multiply-adds), whatever its neighbours do, for
 // the paper's gains, full gains, a wrench limit, an external wrench and fast turns (the
-// trigonometric branch of Exp); and the solver gives the same plan through either path.
+// trigonometric branch of Exp); FreeFlightCost's batched stage cost against its scalar one; and the
+// solver gives the same plan through either path.
 #include "amppi/models/free_flight.hpp"
 
 #include <gtest/gtest.h>
 
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "amppi/core/concepts.hpp"
 #include "amppi/core/solver.hpp"
@@ -175,6 +177,71 @@ TEST(FreeFlightBatch, SolverGivesTheSamePlanThroughTheBatchOrScalarModels) {
       }
     }
   }
+}
+
+static_assert(amppi::BatchCostFor<amppi::FreeFlightCost, FreeFlightModel>);
+
+/// Every lane's batched stage cost against the scalar stage cost of the state read() gives.
+void expect_batched_stage_matches_scalar(const amppi::FreeFlightCost& cost, const Batch& batch,
+                                         const std::array<const Vector6d*, kLanes>& u, double t) {
+  const std::array<double, kLanes> batched = cost.stage(batch, u, t);
+  for (int l = 0; l < kLanes; ++l) {
+    FreeFlightState x;
+    batch.read(l, x);
+    const double scalar = cost.stage(x, *u[l], t);
+    if (kTolerance == 0.0) {
+      EXPECT_EQ(batched[l], scalar) << "lane " << l;
+    } else {
+      EXPECT_NEAR(batched[l], scalar, 1e-12 * std::abs(scalar)) << "lane " << l;
+    }
+  }
+}
+
+TEST(FreeFlightBatch, BatchedStageCostEqualsTheScalarStageCostInEveryLane) {
+  // Lanes under their own inputs, starting 170 degrees from the goal attitude (cos < 0: atan2's
+  // other quadrant), with every term on and with terms switched off.
+  const Eigen::Matrix3d goal_attitude =
+      moving_state().body.attitude * amppi::so3::exp(Vector3d(2.97, 0.0, 0.0));
+  amppi::FreeFlightCost cost(Vector3d(2, -1, 1.5), goal_attitude);
+  cost.reference_acceleration().weights << 0.1, 0.2, 0.3, 0.01, 0.02, 0.03;
+  FreeFlightModel model;
+  Batch batch(model);
+  batch.reset(moving_state());
+  std::array<Vector6d, kLanes> inputs;
+  std::array<const Vector6d*, kLanes> u;
+  for (int l = 0; l < kLanes; ++l) u[l] = &inputs[l];
+  for (int i = 0; i < 40; ++i) {
+    for (int l = 0; l < kLanes; ++l) inputs[l] = input(l, i, l == 1 ? 60.0 : 3.0);
+    batch.step(u, kDt);
+    const double t = i * kDt;
+    cost.stage_weights = {1.0, 0.5, 2.0};
+    expect_batched_stage_matches_scalar(cost, batch, u, t);
+    cost.stage_weights = {0.0, 1.0, 0.0};
+    expect_batched_stage_matches_scalar(cost, batch, u, t);
+    cost.stage_weights = {3.0, 0.0, 1.0};
+    expect_batched_stage_matches_scalar(cost, batch, u, t);
+  }
+  FreeFlightState x;
+  batch.read(0, x);
+  EXPECT_GT(amppi::so3::angle_between(cost.pose().goal_attitude, x.body.attitude), M_PI / 2)
+      << "lane 0 was meant to stay more than 90 degrees from the goal";
+}
+
+TEST(FreeFlightBatch, ANonFiniteLaneGivesANonFiniteBatchedCostInThatLaneOnly) {
+  const amppi::FreeFlightCost cost(Vector3d(1, 0, 1), Eigen::Matrix3d::Identity());
+  FreeFlightModel model;
+  Batch batch(model);
+  batch.reset(moving_state());
+  std::array<Vector6d, kLanes> inputs;
+  std::array<const Vector6d*, kLanes> u;
+  for (int l = 0; l < kLanes; ++l) {
+    inputs[l] = input(l, 0);
+    u[l] = &inputs[l];
+  }
+  inputs[1][4] = std::numeric_limits<double>::quiet_NaN();  // a NaN body rate command
+  batch.step(u, kDt);
+  const auto stage = cost.stage(batch, u, 0.0);
+  for (int l = 0; l < kLanes; ++l) EXPECT_EQ(std::isfinite(stage[l]), l != 1) << "lane " << l;
 }
 
 TEST(FreeFlightBatch, SolverRecordsTheBatchedRollouts) {

@@ -1,10 +1,11 @@
 // The two plug-in points of the solver: what a Model (a stateful simulator one thread owns) and a
-// Cost (the score of what the model did) must provide, and the optional batched form of a Model. Each concept has a static_assert
-// companion that names the missing piece in one line.
+// Cost (the score of what the model did) must provide, and the optional batched forms of both.
+// Model and Cost have a static_assert companion that names the missing piece in one line.
 #pragma once
 
 #include <array>
 #include <concepts>
+#include <cstddef>
 #include <type_traits>
 
 #include <Eigen/Core>
@@ -67,6 +68,21 @@ concept CostFor = std::copy_constructible<C> &&
     requires(const C c, const typename M::State& x, const typename M::Input& u, double t) {
       { c.stage(x, u, t) } -> std::convertible_to<double>;
       { c.terminal(x) } -> std::convertible_to<double>;
+    };
+
+/// Optional: a Cost that scores every lane of a BatchModel's batch at once,
+/// - `std::array<double, lanes> stage(const M::Batch& b, const std::array<const Input*, lanes>& u,
+///   double t) const`, lane l equal to `stage(x_l, *u[l], t)` with x_l lane l's state (what
+///   `b.read(l, x_l)` gives), to the bit.
+/// The solver then reads a lane's state only to record it, and evaluates the cost in the batch's
+/// own layout (lane arithmetic instead of one copy of the state per lane and step).
+template <class C, class M>
+concept BatchCostFor = BatchModel<M> && CostFor<C, M> &&
+    requires(const C c, const typename M::Batch& b,
+             const std::array<const typename M::Input*, M::Batch::lanes>& u, double t) {
+      {
+        c.stage(b, u, t)
+        } -> std::same_as<std::array<double, static_cast<std::size_t>(M::Batch::lanes)>>;
     };
 
 namespace detail {

@@ -492,10 +492,18 @@ class Solver {
         for (std::size_t l = 0; l < lanes; ++l) u[l] = sequence[l] + i;
         slot.batch.step(u, config_.dt);
         const double t = time_ + static_cast<double>(i) * config_.dt;
-        for (std::size_t l = 0; l < n; ++l) {
-          slot.batch.read(static_cast<int>(l), slot.lane_state);
-          cost[l] += worker.cost.stage(slot.lane_state, *u[l], t);
-          if (record[l]) record[l][i + 1] = slot.lane_state;
+        if constexpr (BatchCostFor<C, M>) {
+          const std::array<double, lanes> stage = worker.cost.stage(slot.batch, u, t);
+          for (std::size_t l = 0; l < n; ++l) {
+            cost[l] += stage[l];
+            if (record[l]) slot.batch.read(static_cast<int>(l), record[l][i + 1]);
+          }
+        } else {
+          for (std::size_t l = 0; l < n; ++l) {
+            slot.batch.read(static_cast<int>(l), slot.lane_state);
+            cost[l] += worker.cost.stage(slot.lane_state, *u[l], t);
+            if (record[l]) record[l][i + 1] = slot.lane_state;
+          }
         }
       }
       for (std::size_t l = 0; l < n; ++l) {

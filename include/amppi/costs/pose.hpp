@@ -24,9 +24,11 @@ struct PoseCost {
   double position_weight = 20.0;                                ///< Q_pos
   double attitude_weight = 10.0;                                ///< Q_att
 
-  /// Q_pos |r - r*|^2.
+  /// Q_pos |r - r*|^2, the squares summed (x + y) + z (FreeFlightCost's batched stage repeats it
+  /// lane by lane).
   double position_term(const Eigen::Vector3d& r) const {
-    return position_weight * (r - goal_position).squaredNorm();
+    const Eigen::Vector3d e = r - goal_position;
+    return position_weight * (e.x() * e.x() + e.y() * e.y() + e.z() * e.z());
   }
   /// Q_att |Log(R*^T R_B)|^2.
   double attitude_term(const Eigen::Matrix3d& r_b) const {

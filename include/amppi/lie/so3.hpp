@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <cmath>
+#include <numbers>
 
 #include "amppi/lie/detail/mat3.hpp"
 
@@ -154,10 +155,50 @@ inline Eigen::Matrix3d step(const Eigen::Matrix3d& r, const Eigen::Vector3d& ome
   return amppi::detail::mul(r, exp(omega * dt));
 }
 
-/// Geodesic angle between two attitudes, |Log(R_a^T R_b)| in [0, pi].
+/// atan2(y, x) for y >= 0, in [0, pi], within 3 ulp of std::atan2 for finite arguments (2.0 at
+/// worst over 2e7 random and tiny pairs); atan2(0, +-0) is 0 and a NaN argument gives NaN.
+///
+/// For the cost of eq. (17), evaluated at every step of every rollout, where the library call
+/// was a third of the free-flight stage cost: an octant reduction to |t| <= tan(pi/8) and a
+/// polynomial, with no library call and no table. atan(t) = t + t^3 p(t^2), p a Chebyshev fit of
+/// degree 10 on [0, tan^2(pi/8)] (mpmath, 50 digits; truncation below 6e-18 relative), summed by
+/// Estrin's scheme for a short dependency chain.
+inline double atan2_upper(double y, double x) {
+  if (std::isnan(x) || std::isnan(y)) return x + y;
+  constexpr double kTanPi8 = 0.41421356237309503;
+  constexpr double q[11] = {-0.3333333333333333,  0.1999999999999552,   -0.14285714284666542,
+                            0.11111111015256361,  -0.09090904578123903, 0.07692183190826087,
+                            -0.06664511447381948, 0.0585814891280221,   -0.0508544973794026,
+                            0.03923165829558719,  -0.01917688711906226};
+  const double ax = std::abs(x);
+  const double lo = y < ax ? y : ax;
+  const double hi = y < ax ? ax : y;
+  if (hi == 0.0) return 0.0;
+  // atan(lo / hi) in [0, pi/4]; above tan(pi/8) as pi/4 + atan((lo - hi) / (lo + hi)).
+  const bool upper = lo > kTanPi8 * hi;
+  const double t = upper ? (lo - hi) / (lo + hi) : lo / hi;
+  const double z = t * t;
+  const double z2 = z * z;
+  const double z4 = z2 * z2;
+  const double p = ((q[0] + q[1] * z) + z2 * (q[2] + q[3] * z)) +
+                   z4 * ((q[4] + q[5] * z) + z2 * (q[6] + q[7] * z)) +
+                   (z4 * z4) * ((q[8] + q[9] * z) + z2 * q[10]);
+  const double octant = (upper ? std::numbers::pi / 4 : 0.0) + (t + t * z * p);  // atan(lo/hi)
+  const double quadrant = y > ax ? std::numbers::pi / 2 - octant : octant;     // atan(y/|x|)
+  return x < 0.0 ? std::numbers::pi - quadrant : quadrant;
+}
+
+/// Geodesic angle between two attitudes, |Log(R_a^T R_b)| in [0, pi]: atan2(sin, cos) of the
+/// relative rotation D = R_a^T R_b, sin = |vee(D)| and cos = (tr D - 1) / 2, each summed in the
+/// fixed order written here (FreeFlightCost's batched stage repeats it lane by lane).
 inline double angle_between(const Eigen::Matrix3d& r_a, const Eigen::Matrix3d& r_b) {
   const Eigen::Matrix3d d = amppi::detail::transpose_mul(r_a, r_b);
-  return std::atan2(vee(d).norm(), 0.5 * (d.trace() - 1.0));
+  const double sx = 0.5 * (d(2, 1) - d(1, 2));
+  const double sy = 0.5 * (d(0, 2) - d(2, 0));
+  const double sz = 0.5 * (d(1, 0) - d(0, 1));
+  const double sine = std::sqrt(sx * sx + sy * sy + sz * sz);
+  const double cosine = 0.5 * (((d(0, 0) + d(1, 1)) + d(2, 2)) - 1.0);
+  return atan2_upper(sine, cosine);
 }
 
 /// Geodesic interpolation R_a Exp(s Log(R_a^T R_b)), s in [0, 1]: the matrix form of quaternion

@@ -239,10 +239,25 @@ class FreeFlightModel::Batch {
     for (int i = 0; i < 6; ++i) x.reference.acceleration[i] = ref_acceleration_[i].get(l);
   }
 
+  /// A 3-vector with one rollout per lane (component c of lane l: `c.get(l)`).
+  using LaneVector3 = batch_detail::V3<lanes>;
+  /// A 3x3 matrix with one rollout per lane, row-major: `m[i][j].get(l)`.
+  using LaneMatrix3 = batch_detail::M3<lanes>;
+
+  /// The AM's position r in F_W, every lane (what read() copies into x.body.position). For
+  /// costs that evaluate the lanes in place (BatchCostFor).
+  const LaneVector3& position() const { return position_; }
+  /// The AM's attitude R_B, body to world, every lane.
+  const LaneMatrix3& attitude() const { return attitude_; }
+  /// The AM's linear velocity v in F_B, every lane.
+  const LaneVector3& linear_velocity() const { return velocity_; }
+  /// The AM's body rate omega in F_B, every lane.
+  const LaneVector3& angular_velocity() const { return rate_; }
+
  private:
   using L = Lanes<lanes>;
-  using V = batch_detail::V3<lanes>;
-  using M = batch_detail::M3<lanes>;
+  using V = LaneVector3;
+  using M = LaneMatrix3;
 
   /// Eq. (10), as ImpedanceController::wrench with no external-wrench estimate.
   AMPPI_LANES_INLINE void wrench(const V& a_lin, const V& alpha, L (&w)[6]) const {

@@ -3,12 +3,15 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
+#include <cmath>
 #include <string_view>
 
 #include "amppi/control/types.hpp"
 #include "amppi/costs/pose.hpp"
 #include "amppi/costs/term_cost.hpp"
 #include "amppi/models/free_flight.hpp"
+#include "amppi/models/free_flight_batch.hpp"
 
 namespace amppi {
 
@@ -20,8 +23,10 @@ struct TwistCost {
   double angular_weight = 0.5;                       ///< Q_omega, the weight of |omega|^2
   /// The cost of x's twist.
   double operator()(const RigidBodyState& x) const {
-    return linear_weight * x.linear_velocity.squaredNorm() +
-           angular_weight * x.angular_velocity.squaredNorm();
+    const Eigen::Vector3d& v = x.linear_velocity;
+    const Eigen::Vector3d& w = x.angular_velocity;
+    return linear_weight * (v.x() * v.x() + v.y() * v.y() + v.z() * v.z()) +
+           angular_weight * (w.x() * w.x() + w.y() * w.y() + w.z() * w.z());
   }
   /// The cost of x.body's twist.
   template <class State>
@@ -75,6 +80,72 @@ class FreeFlightCost
   const TwistCost& twist() const { return term<TwistCost>(); }
   /// The "reference_acceleration" term.
   ReferenceAccelerationCost& reference_acceleration() { return term<ReferenceAccelerationCost>(); }
+  /// The "reference_acceleration" term, const.
+  const ReferenceAccelerationCost& reference_acceleration() const {
+    return term<ReferenceAccelerationCost>();
+  }
+
+  using TermCost::stage;  // the stage cost of one state
+
+  /// The stage cost of every lane of a FreeFlightModel::Batch (amppi::BatchCostFor): lane l is
+  /// stage(x_l, *a_r[l], t) for x_l lane l's state, to the bit. The pose and twist terms are the
+  /// scalar formulas in lane arithmetic, in the same order (PoseCost::position_term,
+  /// so3::angle_between, TwistCost); the square root and atan2 of the angle go lane by lane, and
+  /// the input term is the scalar term itself. tests/models/free_flight_batch_test.cpp holds
+  /// the two together: a change to a term's formula must be made here too.
+  std::array<double, FreeFlightModel::Batch::lanes> stage(
+      const FreeFlightModel::Batch& batch,
+      const std::array<const Vector6d*, FreeFlightModel::Batch::lanes>& a_r, double t) const {
+    constexpr int lanes = FreeFlightModel::Batch::lanes;
+    using L = Lanes<lanes>;
+    static_assert(names[0] == PoseCost::name && names[1] == TwistCost::name &&
+                  names[2] == ReferenceAccelerationCost::name);
+    L pose_value = L::broadcast(0.0);
+    if (stage_weights[0] != 0.0) {
+      const PoseCost& p = pose();
+      const auto& r = batch.position();
+      const L ex = r.x - p.goal_position.x();
+      const L ey = r.y - p.goal_position.y();
+      const L ez = r.z - p.goal_position.z();
+      const L position = p.position_weight * (ex * ex + ey * ey + ez * ez);
+      // D = R*^T R_B, as so3::angle_between.
+      FreeFlightModel::Batch::LaneMatrix3 goal;
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) goal.m[i][j] = L::broadcast(p.goal_attitude(i, j));
+      }
+      const auto d = batch_detail::transpose_mul(goal, batch.attitude());
+      const L sx = 0.5 * (d.m[2][1] - d.m[1][2]);
+      const L sy = 0.5 * (d.m[0][2] - d.m[2][0]);
+      const L sz = 0.5 * (d.m[1][0] - d.m[0][1]);
+      const L sine_squared = sx * sx + sy * sy + sz * sz;
+      const L cosine = 0.5 * (((d.m[0][0] + d.m[1][1]) + d.m[2][2]) - 1.0);
+      L attitude;
+      for (int l = 0; l < lanes; ++l) {
+        const double angle = so3::atan2_upper(std::sqrt(sine_squared.get(l)), cosine.get(l));
+        attitude.set(l, p.attitude_weight * angle * angle);
+      }
+      pose_value = position + attitude;
+    }
+    L twist_value = L::broadcast(0.0);
+    if (stage_weights[1] != 0.0) {
+      const TwistCost& w = twist();
+      const auto& v = batch.linear_velocity();
+      const auto& o = batch.angular_velocity();
+      twist_value = w.linear_weight * (v.x * v.x + v.y * v.y + v.z * v.z) +
+                    w.angular_weight * (o.x * o.x + o.y * o.y + o.z * o.z);
+    }
+    // The sum as TermCost::stage folds it: ((0 + pose) + twist) + input, zero weights skipped.
+    std::array<double, lanes> out;
+    for (int l = 0; l < lanes; ++l) {
+      double sum = 0.0 + (stage_weights[0] == 0.0 ? 0.0 : stage_weights[0] * pose_value.get(l));
+      sum = sum + (stage_weights[1] == 0.0 ? 0.0 : stage_weights[1] * twist_value.get(l));
+      sum = sum + (stage_weights[2] == 0.0
+                       ? 0.0
+                       : stage_weights[2] * reference_acceleration()(batch, *a_r[l], t));
+      out[static_cast<std::size_t>(l)] = sum;
+    }
+    return out;
+  }
 };
 
 }  // namespace amppi
