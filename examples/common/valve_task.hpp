@@ -68,21 +68,43 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   const bool absolute = c.get_choice("weights.valve.object_shape", "absolute",
                                      {"absolute", "quadratic"}) == "absolute";
   object.shape = absolute ? ObjectCost::Shape::absolute : ObjectCost::Shape::quadratic;
+  const std::string distance_to =
+      c.get_choice("weights.valve.distance_to", "spoke", {"spoke", "hub", "rim"});
+  const bool to_hub = distance_to == "hub";
+  const bool to_spoke = distance_to == "spoke";
   auto& distance = interaction_cost.term<DistanceCost>();
   distance.weight = c.get<double>("weights.valve.Q_d", 100.0, non_negative());
-  distance.threshold = c.get<double>("weights.valve.d_min", 0.08, non_negative());
-  // r_o of eq. (19) at the hub, as the authors' code measures it (to the valve's link frame,
-  // on the axis): d < d_min = 0.08 m is then a ball inside the 0.11 m rim, over the spokes.
-  // "rim": to the rim's centre line (ValveWorld's object_point), where d < d_min also holds
-  // above and outside the wheel; a hook that slipped off hovered there, with no pull back in.
-  const bool to_hub = c.get_choice("weights.valve.distance_to", "hub", {"hub", "rim"}) == "hub";
+  distance.threshold =
+      c.get<double>("weights.valve.d_min", to_spoke ? 0.015 : 0.08, non_negative());
+  // r_o of eq. (19) on the face of the spoke that the hook should push next
+  // (DistanceCost::Spokes: the nearest spoke ahead of the hook in the direction of o*, at the
+  // hook's radius; over the rim while the hook is beside the wheel), d_min = 1.5 cm: the pull
+  // holds until the hook touches the spoke. "hub": on the axis, as the authors' code measures
+  // it (to the valve's link frame), d_min = 0.08 m a ball inside the 0.11 m rim: a hook could
+  // hover in it between two spokes, or come down beside the rim, and not resume for seconds
+  // after a lift (disturbance run: 5 of 8 seeds). "rim": to the rim's centre line
+  // (ValveWorld's object_point), where d < d_min also holds above and outside the wheel.
   // Plus Q_v (z_EE - z_o)^2, Q_v = 2000 /m^2 (Table II has no such term; the authors' valve
-  // code has it): the ball round the hub also holds the hook over the hub and the spokes,
-  // touching nothing, where nothing else draws it down; z_o is `hook_height` below the valve
-  // plane, so that the hook reaches 2 cm below the spokes' top while the rod stays 2 cm above
-  // the rim. Q_v (5 cm)^2 = Q_d 5 cm: it pulls as hard as eq. (19) at a hook's length.
+  // code has it), which draws the hook down to the height of r_o where eq. (19) alone would
+  // leave it hovering; z_o is `hook_height` below the valve plane, so that the hook reaches
+  // 2 cm below the spokes' top while the rod stays 2 cm above the rim. Q_v (5 cm)^2 = Q_d 5 cm:
+  // it pulls as hard as eq. (19) at a hook's length.
   const double hook_height = c.get<double>("task.hook_height", -0.01, Range{-0.05, 0.05});
   if (to_hub) distance.point = w.object.centre + Eigen::Vector3d(0.0, 0.0, hook_height);
+  if (to_spoke) {
+    const auto& v = w.object;
+    const double clearance = c.get<double>("task.spoke_clearance", 0.005, Range{0.0, 0.05});
+    distance.spokes = DistanceCost::Spokes{
+        .centre = v.centre,
+        .heading = v.heading,
+        .count = 3,
+        .inner_radius = v.hub_radius + v.spoke_radius,
+        .outer_radius = v.rim_radius - v.rim_section_radius - w.geometry.rod_radius - clearance,
+        .offset = v.spoke_radius + w.geometry.rod_radius + clearance,
+        .height = hook_height,
+        .clear_height = v.rim_section_radius + w.geometry.rod_radius + clearance,
+        .direction = 1};
+  }
   distance.vertical_weight = c.get<double>("weights.valve.Q_v", 2000.0, non_negative());
   interaction_cost.term<ForceCost>().weight = c.get<double>("weights.valve.Q_f", 1.0, non_negative());
   // 100 per step of unwanted contact (ValveCost's default: 10; the authors charge 100 in free
@@ -129,6 +151,9 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
     *o_star = reference(t - *interaction_start, x);
     ValveCost cost = interaction_cost;
     cost.term<ObjectCost>().reference = *o_star;
+    // The spokes to push are those ahead in the direction o* lies in.
+    auto& spokes = cost.term<DistanceCost>().spokes;
+    if (spokes) spokes->direction = *o_star >= x.object_angle ? 1 : -1;
     return cost;
   };
 

@@ -1,12 +1,13 @@
 // The interaction terms' options beyond eqs. (18)-(19) (include/amppi/costs/interaction.hpp):
-// the absolute object error, the distance to a fixed point and the vertical term, as the valve
-// task uses them; and that their defaults leave the paper's equations unchanged. Needs no
+// the absolute object error, the distance to a fixed point or to a wheel's spokes and the
+// vertical term, as the valve task uses them; and that their defaults leave the paper's equations unchanged. Needs no
 // Bullet: the terms only read InteractionState's fields.
 #include "amppi/costs/interaction.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 namespace amppi {
 namespace {
@@ -82,6 +83,78 @@ TEST(DistanceCostPoint, TheVerticalTermHoldsTheHookAtTheHeightOfThePoint) {
   const Eigen::Vector3d far = target + Eigen::Vector3d(0.1, 0.0, 0.03);
   EXPECT_NEAR(c(hook_at(far, target)), 100.0 * (std::hypot(0.1, 0.03) - 0.08) + 2000.0 * 0.0009,
               1e-12);
+}
+
+/// A three-spoke wheel at (1, 2, 1) with x_V at 90 deg from x_W.
+DistanceCost::Spokes wheel(int direction) {
+  return {.centre = Eigen::Vector3d(1.0, 2.0, 1.0),
+          .heading = std::numbers::pi / 2,
+          .count = 3,
+          .inner_radius = 0.03,
+          .outer_radius = 0.09,
+          .offset = 0.02,
+          .height = -0.01,
+          .clear_height = 0.03,
+          .direction = direction};
+}
+
+/// The hook over the wheel at `angle` from x_V and `radius` from the axis, at `z` over the hub.
+Eigen::Vector3d over_wheel(double angle, double radius, double z) {
+  const double a = std::numbers::pi / 2 + angle;  // heading + angle, in F_W
+  return {1.0 + radius * std::cos(a), 2.0 + radius * std::sin(a), 1.0 + z};
+}
+
+TEST(DistanceCostSpokes, TheTargetIsTheFaceOfTheNextSpokeInTheTurningDirection) {
+  constexpr double pi = std::numbers::pi;
+  const double valve = 0.3;  // spokes at 0.3, 0.3 + 2 pi/3, 0.3 + 4 pi/3 from x_V
+  // Turning up: the hook at 1.0 rad pushes the spoke at 0.3 + 2 pi/3 = 2.39 rad, from behind
+  // it (offset against the turning direction), at the hook's radius and at `height`.
+  const Eigen::Vector3d hook = over_wheel(1.0, 0.05, 0.04);
+  const double spoke = 0.3 + 2 * pi / 3;
+  const Eigen::Vector3d up = wheel(1).target(hook, valve);
+  const Eigen::Vector3d along(std::cos(pi / 2 + spoke), std::sin(pi / 2 + spoke), 0.0);
+  const Eigen::Vector3d across(-along.y(), along.x(), 0.0);
+  EXPECT_TRUE(up.isApprox(Eigen::Vector3d(1, 2, 0.99) + 0.05 * along - 0.02 * across, 1e-12))
+      << up.transpose();
+  // Turning down: the spoke behind the hook, at 0.3 rad, from its other side.
+  const Eigen::Vector3d down = wheel(-1).target(hook, valve);
+  const Eigen::Vector3d along0(std::cos(pi / 2 + 0.3), std::sin(pi / 2 + 0.3), 0.0);
+  const Eigen::Vector3d across0(-along0.y(), along0.x(), 0.0);
+  EXPECT_TRUE(down.isApprox(Eigen::Vector3d(1, 2, 0.99) + 0.05 * along0 + 0.02 * across0, 1e-12))
+      << down.transpose();
+  // The same for any number of whole turns of the wheel.
+  EXPECT_TRUE(wheel(1).target(hook, valve + 4 * pi).isApprox(up, 1e-12));
+  // A hook just past a spoke (it slipped over) is sent on to the next one.
+  const Eigen::Vector3d past = over_wheel(spoke + 0.01, 0.05, 0.0);
+  const Eigen::Vector3d next = wheel(1).target(past, valve);
+  const double next_angle = std::atan2(next.y() - 2.0, next.x() - 1.0) - pi / 2;
+  EXPECT_GT(std::remainder(next_angle - spoke, 2 * pi), 1.5) << "stays on the spoke it passed";
+}
+
+TEST(DistanceCostSpokes, AHookBesideTheWheelIsDrawnOverTheRimFirst) {
+  // Beyond outer_radius r_o is at clear_height, at outer_radius; inside, it drops to height.
+  const Eigen::Vector3d outside = over_wheel(1.0, 0.14, -0.01);
+  const Eigen::Vector3d target = wheel(1).target(outside, 0.0);
+  EXPECT_NEAR(target.z(), 1.03, 1e-12);
+  EXPECT_NEAR(std::hypot(target.x() - 1.0, target.y() - 2.0), std::hypot(0.09, 0.02), 1e-12);
+  EXPECT_NEAR(wheel(1).target(over_wheel(1.0, 0.08, 0.05), 0.0).z(), 0.99, 1e-12);
+  // Inside the hub's clearance the radius is held at inner_radius.
+  const Eigen::Vector3d near_axis = wheel(1).target(over_wheel(1.0, 0.001, 0.0), 0.0);
+  EXPECT_NEAR(std::hypot(near_axis.x() - 1.0, near_axis.y() - 2.0), std::hypot(0.03, 0.02), 1e-12);
+}
+
+TEST(DistanceCostSpokes, TakePrecedenceOverTheFixedPointAndAddTheVerticalTerm) {
+  const Eigen::Vector3d hook = over_wheel(1.0, 0.05, 0.04);
+  DistanceCost c{.weight = 100.0,
+                 .threshold = 0.015,
+                 .point = Eigen::Vector3d(5, 5, 5),
+                 .spokes = wheel(1),
+                 .vertical_weight = 2000.0};
+  const Eigen::Vector3d r = hook - wheel(1).target(hook, 0.3);
+  InteractionState x = hook_at(hook, Eigen::Vector3d(9, 9, 9));
+  x.object_angle = 0.3;
+  EXPECT_NEAR(c(x), 100.0 * (r.norm() - 0.015) + 2000.0 * r.z() * r.z(), 1e-12);
+  EXPECT_TRUE(std::isnan(c(hook_at(Eigen::Vector3d(NAN, 0, 0), Eigen::Vector3d::Zero()))));
 }
 
 TEST(ValveCostDefaults, StayTableII) {

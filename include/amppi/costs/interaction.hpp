@@ -52,27 +52,69 @@ struct ObjectCost {
 /// gap behind it, door, see DoorParams::DistanceReference; of the rim's centre line, valve), or
 /// a fixed point when `point` is set.
 ///
-/// The valve task sets `point` on the axis, just below the hub (the paper's authors measure the
-/// hook's distance to the valve's link frame, on the axis): Table II's d_min = 0.08 m is then a
-/// ball inside the 0.11 m rim, over the spokes. Measured from the rim's centre line instead,
+/// For the valve, r_o can also be the spoke the hook should push next (`spokes`, the valve
+/// example's default) or a fixed point on the axis just below the hub (`point`; the paper's
+/// authors measure the hook's distance to the valve's link frame, on the axis: Table II's
+/// d_min = 0.08 m is then a ball inside the 0.11 m rim). Measured from the rim's centre line,
 /// d < 0.08 m holds anywhere in a torus around the rim, above or outside the wheel, and nothing
-/// draws a hook that slipped off back between the spokes. The ball still holds a hook above the
-/// hub and the spokes, touching nothing: `vertical_weight` draws it down to the point's height.
+/// draws a hook that slipped off back between the spokes. `vertical_weight` draws the hook down
+/// to r_o's height where eq. (19) alone would leave it hovering over the wheel.
 struct DistanceCost {
   /// Its name in a TermCost.
   static constexpr std::string_view name = "distance";
   double weight = 100.0;         ///< Q_d [1/m]
   double threshold = 0.03;       ///< d_min [m] (Table II, door)
+  /// r_o on a wheel's spokes: the face of the spoke that the hook would push to turn the wheel
+  /// in `direction`, i.e. the nearest spoke ahead of the hook in that direction, at the hook's
+  /// distance from the axis (clamped to the spoke), `offset` behind the spoke's axis. Pulling
+  /// the hook to it puts the hook where pushing turns the wheel the way the object term wants,
+  /// from anywhere over the wheel; a hook that slips over a spoke is drawn to the next one.
+  struct Spokes {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< the hub's centre in F_W; axis z_W
+    double heading = 0.0;        ///< x_V from x_W [rad]; spoke 0 at x.object_angle from x_V
+    int count = 3;               ///< spokes, evenly spaced
+    double inner_radius = 0.03;  ///< r_o's nearest distance from the axis [m]
+    double outer_radius = 0.09;  ///< r_o's farthest distance from the axis [m]
+    double offset = 0.02;        ///< r_o behind the spoke's axis, across the spoke [m]
+    double height = 0.0;         ///< r_o's height over the hub's centre [m]
+    /// r_o's height while the hook is farther from the axis than outer_radius (over or outside
+    /// the rim), so that a hook beside the wheel is drawn over the rim, not into it [m].
+    double clear_height = 0.03;
+    int direction = 1;           ///< +1: push the spokes towards increasing o; -1: decreasing
+
+    /// r_o for a hook at `hook` (F_W) with the wheel at `object_angle`.
+    Eigen::Vector3d target(const Eigen::Vector3d& hook, double object_angle) const {
+      const Eigen::Vector3d p = hook - centre;
+      const double sector = 2.0 * std::numbers::pi / count;
+      const double hook_angle = std::atan2(p.y(), p.x()) - heading;  // in V
+      // From the hook to the next spoke in `direction`, in [0, sector).
+      double ahead = direction > 0 ? object_angle - hook_angle : hook_angle - object_angle;
+      ahead -= sector * std::floor(ahead / sector);
+      const double spoke = heading + hook_angle + direction * ahead;  // in F_W
+      const double hook_radius = std::hypot(p.x(), p.y());
+      const double radius = std::clamp(hook_radius, inner_radius, outer_radius);
+      const Eigen::Vector3d along(std::cos(spoke), std::sin(spoke), 0.0);
+      const Eigen::Vector3d across(-along.y(), along.x(), 0.0);  // towards increasing o
+      const double z = hook_radius > outer_radius ? clear_height : height;
+      return centre + radius * along - (direction * offset) * across + Eigen::Vector3d(0.0, 0.0, z);
+    }
+  };
+
   /// r_o fixed in F_W instead of x.object_point (the valve's hub); empty: x.object_point.
   std::optional<Eigen::Vector3d> point{};
+  /// r_o on a wheel's spokes (see Spokes); takes precedence over `point`.
+  std::optional<Spokes> spokes{};
   /// Q_v: adds Q_v (z_EE - z_o)^2, the height of the hook tip over r_o (the authors' valve
   /// code has this term). 0: eq. (19) alone.
   double vertical_weight = 0.0;
 
-  /// Eq. (19) at x, from x.end_effector and x.object_point or `point` (F_W).
+  /// Eq. (19) at x, from x.end_effector and r_o: `spokes`, `point` or x.object_point (F_W).
   template <class State>
   double operator()(const State& x) const {
-    const Eigen::Vector3d r = x.end_effector - (point ? *point : x.object_point);
+    const Eigen::Vector3d r_o = spokes  ? spokes->target(x.end_effector, x.object_angle)
+                                : point ? *point
+                                        : x.object_point;
+    const Eigen::Vector3d r = x.end_effector - r_o;
     const double d = r.norm();
     const double c = d < threshold ? 0.0 : weight * (d - threshold);
     return vertical_weight == 0.0 ? c : c + vertical_weight * r.z() * r.z();
