@@ -69,6 +69,12 @@ struct DistanceCost {
   /// distance from the axis (clamped to the spoke), `offset` behind the spoke's axis. Pulling
   /// the hook to it puts the hook where pushing turns the wheel the way the object term wants,
   /// from anywhere over the wheel; a hook that slips over a spoke is drawn to the next one.
+  // GCC's -Wmaybe-uninitialized misfires on copies of a disengaged std::optional of an
+  // aggregate (GCC bug 80635); it is reported at this struct, so it is silenced here alone.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
   struct Spokes {
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< the hub's centre in F_W; axis z_W
     double heading = 0.0;        ///< x_V from x_W [rad]; spoke 0 at x.object_angle from x_V
@@ -99,6 +105,9 @@ struct DistanceCost {
       return centre + radius * along - (direction * offset) * across + Eigen::Vector3d(0.0, 0.0, z);
     }
   };
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
   /// r_o fixed in F_W instead of x.object_point (the valve's hub); empty: x.object_point.
   std::optional<Eigen::Vector3d> point{};
