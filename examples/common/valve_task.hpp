@@ -104,6 +104,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
         .height = hook_height,
         .clear_height = v.rim_section_radius + w.geometry.rod_radius + clearance,
         .direction = 1};
+    distance.spokes->validate();
   }
   distance.vertical_weight = c.get<double>("weights.valve.Q_v", 2000.0, non_negative());
   interaction_cost.term<ForceCost>().weight = c.get<double>("weights.valve.Q_f", 1.0, non_negative());

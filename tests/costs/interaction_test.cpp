@@ -1,13 +1,15 @@
 // The interaction terms' options beyond eqs. (18)-(19) (include/amppi/costs/interaction.hpp):
 // the absolute object error, the distance to a fixed point or to a wheel's spokes and the
-// vertical term, as the valve task uses them; and that their defaults leave the paper's equations unchanged. Needs no
-// Bullet: the terms only read InteractionState's fields.
+// vertical term, as the valve task uses them; and that their defaults leave the paper's
+// equations unchanged. Needs no Bullet: the terms only read InteractionState's fields.
 #include "amppi/costs/interaction.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
+#include <string>
 
 namespace amppi {
 namespace {
@@ -155,6 +157,40 @@ TEST(DistanceCostSpokes, TakePrecedenceOverTheFixedPointAndAddTheVerticalTerm) {
   x.object_angle = 0.3;
   EXPECT_NEAR(c(x), 100.0 * (r.norm() - 0.015) + 2000.0 * r.z() * r.z(), 1e-12);
   EXPECT_TRUE(std::isnan(c(hook_at(Eigen::Vector3d(NAN, 0, 0), Eigen::Vector3d::Zero()))));
+}
+
+TEST(DistanceCostSpokes, InvalidFieldsThrowNamingThem) {
+  EXPECT_NO_THROW(wheel(1).validate());
+  EXPECT_NO_THROW(wheel(-1).validate());
+  const auto expect_throws = [](DistanceCost::Spokes s, const std::string& field) {
+    try {
+      s.validate();
+      ADD_FAILURE() << field << ": no exception";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  auto s = wheel(1);
+  s.count = 0;
+  expect_throws(s, "count");
+  s = wheel(1);
+  s.inner_radius = -0.01;
+  expect_throws(s, "inner_radius");
+  s = wheel(1);
+  s.outer_radius = 0.02;  // below inner_radius
+  expect_throws(s, "outer_radius");
+  s = wheel(1);
+  s.offset = -1.0;
+  expect_throws(s, "offset");
+  s = wheel(1);
+  s.direction = 0;
+  expect_throws(s, "direction");
+  s = wheel(1);
+  s.centre.x() = NAN;
+  expect_throws(s, "centre");
+  s = wheel(1);
+  s.clear_height = INFINITY;
+  expect_throws(s, "clear_height");
 }
 
 TEST(ValveCostDefaults, StayTableII) {

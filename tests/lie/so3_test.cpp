@@ -238,8 +238,8 @@ TEST(So3, AngleBetweenIsTheNormOfLogFromZeroToPi) {
       const Matrix3d r_b = r_a * amppi::so3::exp(angle * axis);
       EXPECT_NEAR(amppi::so3::angle_between(r_a, r_b), angle, 1e-12)
           << "angle " << angle;
-      EXPECT_NEAR(amppi::so3::angle_between(r_a, r_b), amppi::so3::log(r_a.transpose() * r_b).norm(),
-                  1e-12);
+      EXPECT_NEAR(amppi::so3::angle_between(r_a, r_b),
+                  amppi::so3::log(r_a.transpose() * r_b).norm(), 1e-12);
     }
   }
 }

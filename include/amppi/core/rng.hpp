@@ -50,10 +50,11 @@ struct StreamKey {
 namespace rng_detail {
 
 /// ln(u) for u in (0, 1], in float, within 3 ulp (2.5 at worst over every uniform the stream
-/// draws, tested exhaustively), and <= 0 so that -2 ln u has a real square root. Written in plain lane-wise operations, no library call, so that
-/// a loop of it vectorises at any width and gives the same bits at each: u = 2^e m with
-/// m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s) with s = (m - 1) / (m + 1), |s| <= 0.172, by its
-/// series to s^9 (truncation below 1e-9 relative).
+/// draws, tested exhaustively), and <= 0 so that -2 ln u has a real square root. Plain
+/// lane-wise operations and no library call, so that a loop of it vectorises at any width and
+/// gives the same bits at each: u = 2^e m with m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s)
+/// with s = (m - 1) / (m + 1), |s| <= 0.172, by its series to s^9 (truncation below 1e-9
+/// relative).
 [[nodiscard]] AMPPI_LANES_INLINE float log_unit(float u) noexcept {
   // Arithmetic, not branches or selects, so that the loop around it stays one basic block.
   const auto bits = std::bit_cast<std::uint32_t>(u);
@@ -64,7 +65,8 @@ namespace rng_detail {
   const float f = m - 1.0f;
   const float s = f / (2.0f + f);
   const float z = s * s;
-  const float atanh_series = 1.0f + z * (1.0f / 3 + z * (1.0f / 5 + z * (1.0f / 7 + z * (1.0f / 9))));
+  const float atanh_series =
+      1.0f + z * (1.0f / 3 + z * (1.0f / 5 + z * (1.0f / 7 + z * (1.0f / 9))));
   return e * std::numbers::ln2_v<float> + 2.0f * s * atanh_series;
 }
 

@@ -11,11 +11,14 @@
 #include <cmath>
 #include <numbers>
 #include <optional>
+#include <string>
+#include <utility>
 #include <string_view>
 
 #include <Eigen/Core>
 
 #include "amppi/bullet/interaction_state.hpp"
+#include "amppi/control/detail/validation.hpp"
 #include "amppi/costs/pose.hpp"
 #include "amppi/costs/term_cost.hpp"
 
@@ -88,6 +91,35 @@ struct DistanceCost {
     double clear_height = 0.03;
     int direction = 1;           ///< +1: push the spokes towards increasing o; -1: decreasing
 
+    /// Throws std::invalid_argument naming the first bad field: count >= 1, 0 <= inner_radius
+    /// <= outer_radius, offset >= 0, direction +1 or -1, everything finite.
+    void validate() const {
+      const std::string owner = "DistanceCost::Spokes";
+      detail::require_finite(owner, "centre", centre);
+      for (const auto& [field, value] :
+           {std::pair{"heading", heading}, std::pair{"height", height},
+            std::pair{"clear_height", clear_height}}) {
+        if (!std::isfinite(value)) {
+          detail::fail_parameter(owner, field, detail::to_text(value), "finite");
+        }
+      }
+      if (count < 1) detail::fail_parameter(owner, "count", detail::to_text(count), ">= 1");
+      if (!(std::isfinite(inner_radius) && inner_radius >= 0.0)) {
+        detail::fail_parameter(owner, "inner_radius", detail::to_text(inner_radius),
+                               "finite and >= 0");
+      }
+      if (!(std::isfinite(outer_radius) && outer_radius >= inner_radius)) {
+        detail::fail_parameter(owner, "outer_radius", detail::to_text(outer_radius),
+                               "finite and >= inner_radius = " + detail::to_text(inner_radius));
+      }
+      if (!(std::isfinite(offset) && offset >= 0.0)) {
+        detail::fail_parameter(owner, "offset", detail::to_text(offset), "finite and >= 0");
+      }
+      if (direction != 1 && direction != -1) {
+        detail::fail_parameter(owner, "direction", detail::to_text(direction), "+1 or -1");
+      }
+    }
+
     /// r_o for a hook at `hook` (F_W) with the wheel at `object_angle`.
     Eigen::Vector3d target(const Eigen::Vector3d& hook, double object_angle) const {
       const Eigen::Vector3d p = hook - centre;
@@ -102,7 +134,8 @@ struct DistanceCost {
       const Eigen::Vector3d along(std::cos(spoke), std::sin(spoke), 0.0);
       const Eigen::Vector3d across(-along.y(), along.x(), 0.0);  // towards increasing o
       const double z = hook_radius > outer_radius ? clear_height : height;
-      return centre + radius * along - (direction * offset) * across + Eigen::Vector3d(0.0, 0.0, z);
+      return centre + radius * along - (direction * offset) * across +
+             Eigen::Vector3d(0.0, 0.0, z);
     }
   };
 #if defined(__GNUC__) && !defined(__clang__)
