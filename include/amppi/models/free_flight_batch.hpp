@@ -57,6 +57,11 @@ template <int W>
 AMPPI_LANES_INLINE V3<W> scale(const Eigen::Vector3d& d, const V3<W>& a) {
   return {d.x() * a.x, d.y() * a.y, d.z() * a.z};
 }
+/// |a|^2, summed (x^2 + y^2) + z^2 as Eigen sums a 3-vector (and as the scalar costs write it).
+template <int W>
+AMPPI_LANES_INLINE Lanes<W> squared_norm(const V3<W>& a) {
+  return a.x * a.x + a.y * a.y + a.z * a.z;
+}
 /// a x b, as Eigen's cross().
 template <int W>
 AMPPI_LANES_INLINE V3<W> cross(const V3<W>& a, const V3<W>& b) {
@@ -103,8 +108,7 @@ AMPPI_LANES_INLINE V3<W> transpose_mul(const M3<W>& a, const V3<W>& v) {
 /// lane that turns by more than its range.
 template <int W>
 AMPPI_LANES_INLINE M3<W> exp(const V3<W>& phi) {
-  // x = phi.squaredNorm(), summed as Eigen sums a 3-vector: (x^2 + y^2) + z^2.
-  const Lanes<W> x = phi.x * phi.x + phi.y * phi.y + phi.z * phi.z;
+  const Lanes<W> x = squared_norm(phi);  // phi.squaredNorm()
   const Lanes<W> x2 = x * x;
   const Lanes<W> x4 = x2 * x2;
   Lanes<W> a = ((1.0 - x * (1.0 / 6.0)) + x2 * ((1.0 / 120.0) - x * (1.0 / 5040.0))) +

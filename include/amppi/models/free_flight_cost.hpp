@@ -98,26 +98,26 @@ class FreeFlightCost
       const std::array<const Vector6d*, FreeFlightModel::Batch::lanes>& a_r, double t) const {
     constexpr int lanes = FreeFlightModel::Batch::lanes;
     using L = Lanes<lanes>;
+    using V = FreeFlightModel::Batch::LaneVector3;
     static_assert(names[0] == PoseCost::name && names[1] == TwistCost::name &&
                   names[2] == ReferenceAccelerationCost::name);
     L pose_value = L::broadcast(0.0);
     if (stage_weights[0] != 0.0) {
       const PoseCost& p = pose();
-      const auto& r = batch.position();
-      const L ex = r.x - p.goal_position.x();
-      const L ey = r.y - p.goal_position.y();
-      const L ez = r.z - p.goal_position.z();
-      const L position = p.position_weight * (ex * ex + ey * ey + ez * ez);
+      const V goal_position{
+          L::broadcast(p.goal_position.x()), L::broadcast(p.goal_position.y()),
+          L::broadcast(p.goal_position.z())};
+      const L position =
+          p.position_weight * batch_detail::squared_norm(batch.position() - goal_position);
       // D = R*^T R_B, as so3::angle_between.
       FreeFlightModel::Batch::LaneMatrix3 goal;
       for (int i = 0; i < 3; ++i) {
         for (int j = 0; j < 3; ++j) goal.m[i][j] = L::broadcast(p.goal_attitude(i, j));
       }
       const auto d = batch_detail::transpose_mul(goal, batch.attitude());
-      const L sx = 0.5 * (d.m[2][1] - d.m[1][2]);
-      const L sy = 0.5 * (d.m[0][2] - d.m[2][0]);
-      const L sz = 0.5 * (d.m[1][0] - d.m[0][1]);
-      const L sine_squared = sx * sx + sy * sy + sz * sz;
+      const V vee_d{0.5 * (d.m[2][1] - d.m[1][2]), 0.5 * (d.m[0][2] - d.m[2][0]),
+                    0.5 * (d.m[1][0] - d.m[0][1])};
+      const L sine_squared = batch_detail::squared_norm(vee_d);
       const L cosine = 0.5 * (((d.m[0][0] + d.m[1][1]) + d.m[2][2]) - 1.0);
       L attitude;
       for (int l = 0; l < lanes; ++l) {
@@ -129,10 +129,8 @@ class FreeFlightCost
     L twist_value = L::broadcast(0.0);
     if (stage_weights[1] != 0.0) {
       const TwistCost& w = twist();
-      const auto& v = batch.linear_velocity();
-      const auto& o = batch.angular_velocity();
-      twist_value = w.linear_weight * (v.x * v.x + v.y * v.y + v.z * v.z) +
-                    w.angular_weight * (o.x * o.x + o.y * o.y + o.z * o.z);
+      twist_value = w.linear_weight * batch_detail::squared_norm(batch.linear_velocity()) +
+                    w.angular_weight * batch_detail::squared_norm(batch.angular_velocity());
     }
     // The sum as TermCost::stage folds it: ((0 + pose) + twist) + input, zero weights skipped.
     std::array<double, lanes> out;
