@@ -3,15 +3,21 @@
 // to CSV, prints progress, and hands the recorded run to the task's success criteria.
 #pragma once
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <numbers>
+#include <system_error>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 #include "amppi/bullet/plant.hpp"
 #include "amppi/costs/interaction.hpp"
@@ -32,7 +38,12 @@ struct InteractionTask {
   std::function<Cost(runtime::Mode, double t, const InteractionState&)> cost_for_mode;
   runtime::ModeMachine<InteractionState> modes;
   std::shared_ptr<double> object_reference = std::make_shared<double>(0.0);
-  std::string meta_json;  ///< geometry for the plots (NAME_meta.json)
+  /// The plant's parameters where they differ from the planner's model (`plant.*` keys: model
+  /// mismatch); empty: the plant is `world`.
+  std::optional<typename World::Params> plant;
+  /// Geometry for the plots and the replay viewer (NAME_meta.json); run_experiment adds the
+  /// clock, the latency model and the configuration.
+  nlohmann::json meta = nlohmann::json::object();
 };
 
 /// One logged controller period.
@@ -85,6 +96,28 @@ inline void read_physics(Config& c, BulletSettings& physics) {
   physics.physics_substeps = c.get<int>("physics.substeps", physics.physics_substeps, at_least(1));
 }
 
+/// The AM's settings both tasks read (the planner's model; the plant too unless plant.am.*
+/// says otherwise): am.rod_length (its geometry) and am.mass (Table I: 4.4 kg).
+template <class WorldParams>
+void read_manipulator(Config& c, WorldParams& w) {
+  w.geometry.rod_length = c.get<double>("am.rod_length", w.geometry.rod_length, positive());
+  w.body.mass = c.get<double>("am.mass", w.body.mass, positive());
+}
+
+/// The plant's AM where it differs from the planner's model: plant.am.mass (a payload, a
+/// battery the model does not know of).
+template <class WorldParams>
+void read_plant_manipulator(Config& c, WorldParams& plant) {
+  plant.body.mass = c.get<double>("plant.am.mass", plant.body.mass, positive());
+}
+
+/// The AM's geometry for NAME_meta.json.
+inline nlohmann::json manipulator_meta(const AerialManipulatorGeometry& g) {
+  return {{"body_radius", g.body_radius}, {"body_height", g.body_height},
+          {"rod_length", g.rod_length},   {"hook_length", g.hook_length},
+          {"rod_radius", g.rod_radius}};
+}
+
 /// `level` (a level hover state, rod along x_B) moved so that the hook tip is at `tip`, with
 /// the reference on it.
 inline InteractionState with_hook_at(InteractionState level, const AerialManipulatorGeometry& g,
@@ -133,15 +166,44 @@ Cost free_flight_cost(Cost cost, const InteractionState& goal, const FreeFlightW
   return cost;
 }
 
+/// A file the run writes, checked: open() creates the folder it is in and throws ConfigError
+/// naming the file when it cannot be opened, finish() when a write failed (a full disk, a
+/// name too long).
+class CheckedFile {
+ public:
+  explicit CheckedFile(std::string path) : path_(std::move(path)) {
+    const std::filesystem::path folder = std::filesystem::path(path_).parent_path();
+    std::error_code error;
+    if (!folder.empty()) std::filesystem::create_directories(folder, error);
+    if (error) throw ConfigError(path_ + ": cannot create the folder: " + error.message());
+    out_.open(path_);
+    if (!out_) throw ConfigError(path_ + ": cannot write the file");
+    out_.precision(9);
+  }
+  std::ofstream& stream() { return out_; }
+  /// Flushes and closes; throws ConfigError if anything written was lost.
+  void finish() {
+    out_.flush();
+    const bool ok = out_.good();
+    out_.close();
+    if (!ok || out_.fail()) throw ConfigError(path_ + ": writing the file failed (disk full?)");
+  }
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+};
+
 /// Runs `task`; writes options.output (per controller period, every `log_every`-th), its
-/// _plans.csv and _meta.json; returns the record.
+/// _plans.csv and _meta.json (the geometry, the clock, the latency model and the resolved
+/// configuration `config_json`); returns the record.
 template <class Object, class Cost>
 RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& options,
                          const SolverConfig& solver, runtime::RuntimeConfig runtime_config,
-                         int log_every = 1) {
+                         int log_every = 1, const nlohmann::json& config_json = {}) {
   using World = InteractionWorld<Object>;
   World model(task.world);
-  BulletPlant<Object> plant(task.world, task.start);
+  BulletPlant<Object> plant(task.plant.value_or(task.world), task.start);
   // The cost of the current period, kept for the log (the task's function may be stateful,
   // so it is called once per period, by the runtime).
   Cost current_cost = task.cost_for_mode(runtime::Mode::approach, 0.0, task.start);
@@ -155,21 +217,23 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& opt
       runtime_config);
 
   RunRecord record;
-  std::ofstream csv(options.output);
-  if (!csv) throw ConfigError(options.output + ": cannot write the log");
-  csv.precision(9);
+  CheckedFile csv_file(options.output);
+  auto& csv = csv_file.stream();
   csv << "time,mode,x,y,z,roll,pitch,yaw,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,"
          "ee_x,ee_y,ee_z,object_angle,object_reference,hook_force,hook_contact,"
-         "unwanted_contact,disturbed,wrench_fx,wrench_fy,wrench_fz";
+         "unwanted_contact,disturbed,wrench_fx,wrench_fy,wrench_fz,hook_fx,hook_fy,hook_fz,"
+         "disturbance_fx,disturbance_fy,disturbance_fz";
   for (const auto& name : Cost::names) csv << ",cost_" << name;
   csv << "\n";
-  std::ofstream plans_csv(detail::sibling(options.output, "_plans.csv"));
-  plans_csv.precision(9);
+  CheckedFile plans_file(detail::sibling(options.output, "_plans.csv"));
+  auto& plans_csv = plans_file.stream();
   plans_csv << "sequence,start_time,ready_time,release_time,optimization_seconds,cost,outcome\n";
 
   long tick = 0;
   double next_progress = 0.0;
   const Vector6d zero_input = Vector6d::Zero();
+  const auto wall_start = std::chrono::steady_clock::now();
+  const double duration = runtime_config.duration;
   loop.on_tick = [&](const runtime::TickRecord<InteractionState>& r) {
     const double o_star = *task.object_reference;
     record.samples.push_back({r.time, r.mode, r.estimate, r.reference, o_star, r.disturbed});
@@ -178,22 +242,38 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& opt
       const auto& b = r.estimate.body;
       const Eigen::Vector3d rpy = detail::roll_pitch_yaw(b.attitude);
       const Eigen::Vector3d ref_rpy = detail::roll_pitch_yaw(r.reference.attitude);
+      Eigen::Vector3d disturbance = Eigen::Vector3d::Zero();
+      for (const auto& d : runtime_config.disturbances) {
+        if (r.disturbed && r.time >= d.start && r.time < d.end) disturbance += d.force;
+      }
+      const Eigen::Vector3d& f = r.estimate.hook_force;
       csv << r.time << ',' << to_string(r.mode) << ',' << b.position.x() << ','
           << b.position.y() << ',' << b.position.z() << ',' << rpy.x() << ',' << rpy.y() << ','
           << rpy.z() << ',' << r.reference.position.x() << ',' << r.reference.position.y()
           << ',' << r.reference.position.z() << ',' << ref_rpy.x() << ',' << ref_rpy.y() << ','
           << ref_rpy.z() << ',' << r.estimate.end_effector.x() << ','
           << r.estimate.end_effector.y() << ',' << r.estimate.end_effector.z() << ','
-          << r.estimate.object_angle << ',' << o_star << ',' << r.estimate.hook_force.norm()
-          << ',' << r.estimate.hook_contact << ',' << r.estimate.unwanted_contact << ','
-          << r.disturbed << ',' << r.wrench[0] << ',' << r.wrench[1] << ',' << r.wrench[2];
+          << r.estimate.object_angle << ',' << o_star << ',' << f.norm() << ','
+          << r.estimate.hook_contact << ',' << r.estimate.unwanted_contact << ','
+          << r.disturbed << ',' << r.wrench[0] << ',' << r.wrench[1] << ',' << r.wrench[2]
+          << ',' << f.x() << ',' << f.y() << ',' << f.z() << ',' << disturbance.x() << ','
+          << disturbance.y() << ',' << disturbance.z();
       for (double v : terms) csv << ',' << v;
       csv << '\n';
     }
     if (!options.quiet && r.time >= next_progress) {
-      std::printf("  t = %6.2f s  %-11s  angle %7.3f rad (ref %7.3f)  hook %s  plans %4zu\n",
-                  r.time, std::string(to_string(r.mode)).c_str(), r.estimate.object_angle, o_star,
-                  r.estimate.hook_contact ? "in contact" : "free      ", record.plans.size());
+      // Simulated (or real) time, the object angle in degrees as the keys and the summary
+      // give it, and the wall-clock time with an estimate of what is left.
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                                        wall_start).count();
+      const double left = r.time > 0.0 ? wall * (duration - r.time) / r.time : 0.0;
+      std::printf("  t = %6.2f s  %-11s  angle %7.1f deg (ref %7.1f)  hook %s  plans %4zu  "
+                  "[wall %5.0f s, ~%.0f s left at most]\n",
+                  r.time, std::string(to_string(r.mode)).c_str(),
+                  r.estimate.object_angle * 180.0 / std::numbers::pi,
+                  o_star * 180.0 / std::numbers::pi,
+                  r.estimate.hook_contact ? "in contact" : "free      ", record.plans.size(),
+                  wall, left);
       std::fflush(stdout);
       next_progress += 2.0;
     }
@@ -207,7 +287,17 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& opt
 
   record.summary = options.realtime ? loop.run_realtime() : loop.simulate();
   record.transitions = task.modes.transitions();
-  std::ofstream(detail::sibling(options.output, "_meta.json")) << task.meta_json << "\n";
+  csv_file.finish();
+  plans_file.finish();
+  nlohmann::json meta = task.meta;
+  meta["clock"] = options.realtime ? "real-time" : "simulated";
+  meta["latency_model"] =
+      runtime_config.latency == runtime::Latency::fixed ? "fixed" : "measured";
+  meta["solver_seed"] = solver.seed;
+  meta["config"] = config_json;
+  CheckedFile meta_file(detail::sibling(options.output, "_meta.json"));
+  meta_file.stream() << meta.dump(2) << "\n";
+  meta_file.finish();
   std::printf("%s: %.1f s %s, %d plans (%d released, %d superseded, %d late), log %s\n",
               task.name.c_str(), record.summary.end_time,
               options.realtime ? "in real time" : "simulated", record.summary.plans,

@@ -6,7 +6,7 @@
 #include <functional>
 #include <initializer_list>
 #include <memory>
-#include <sstream>
+#include <numbers>
 #include <string>
 
 #include "amppi/bullet/valve.hpp"
@@ -16,7 +16,7 @@
 
 namespace amppi::examples {
 
-using ValveTask = InteractionTask<bullet_detail::ValveBody, ValveCost>;
+using ValveTask = InteractionTask<ValveBody, ValveCost>;
 
 /// o* in interaction mode: called once per controller period with the time since the
 /// interaction began and the estimate.
@@ -34,8 +34,20 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   // Q_f = 1 a valve that needs 3 N to turn costs the planner more than turning it gains.
   w.object.friction = c.get<double>("valve.friction", 0.05, non_negative());
   w.object.damping = c.get<double>("valve.damping", w.object.damping, non_negative());
+  w.object.mass = c.get<double>("valve.mass", w.object.mass, positive());
+  w.object.rim_radius = c.get<double>("valve.rim_radius", w.object.rim_radius, positive());
+  w.object.spokes = c.get<int>("valve.spokes", w.object.spokes, between(3, 6));
+  read_manipulator(c, w);
   read_physics(c, w.physics);
   c.validated("valve", [&] { w.validate(); });
+  // Model mismatch: the plant's valve and AM where they differ from the planner's model.
+  ValveWorldParams plant = w;
+  plant.object.mass = c.get<double>("plant.valve.mass", w.object.mass, positive());
+  plant.object.friction = c.get<double>("plant.valve.friction", w.object.friction, non_negative());
+  plant.object.damping = c.get<double>("plant.valve.damping", w.object.damping, non_negative());
+  read_plant_manipulator(c, plant);
+  c.validated("plant", [&] { plant.validate(); });
+  task.plant = plant;
 
   const double start_distance = c.get<double>("task.start_height", 0.4, positive());
   const double retreat_distance = c.get<double>("task.retreat_height", 0.3, positive());
@@ -97,7 +109,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
     distance.spokes = DistanceCost::Spokes{
         .centre = v.centre,
         .heading = v.heading,
-        .count = 3,
+        .count = v.spokes,
         .inner_radius = v.hub_radius + v.spoke_radius,
         .outer_radius = v.rim_radius - v.rim_section_radius - w.geometry.rod_radius - clearance,
         .offset = v.spoke_radius + w.geometry.rod_radius + clearance,
@@ -114,10 +126,17 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   // slipped off and crashed.
   interaction_cost.term<UnwantedContactCost>().weight =
       c.get<double>("weights.valve.Q_contact", 100.0, non_negative());
+  // Not in Table II: charges for the push on a spoke not applied, so that a valve with
+  // friction is worth pushing before it turns (PullCost; docs/tuning.md). 0: the paper's cost.
+  auto& pull = interaction_cost.term<PullCost>();
+  pull.weight = c.get<double>("weights.valve.Q_pull", 10.0, non_negative());
+  pull.max_force = c.get<double>("weights.valve.pull_max_force", 10.0, positive());
+  pull.band = c.get<double>("weights.valve.pull_band", 0.2, positive());
 
-  // Poses from the valve's geometry: the hook comes down into the wheel between two spokes
-  // (at 180 deg from spoke 0, `insert_radius` from the hub), from straight above, and leaves
-  // the same way.
+  // Poses from the valve's geometry. "side" (the default): the hook 5 cm above the wheel's
+  // plane, just outside the rim (the distance and vertical terms then draw it in over the rim).
+  // "above": the hook comes down into the wheel between the two spokes nearest to 180 deg from
+  // spoke 0, `insert_radius` from the hub, from straight above, and leaves the same way.
   ValveWorld probe(w);
   const double insert_radius = c.get<double>("task.insert_radius", 0.065, positive());
   const double insert_depth = c.get<double>("task.insert_depth", 0.0, Range{-0.02, 0.05});
@@ -126,11 +145,12 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   const auto hook_at = [&](const Eigen::Vector3d& tip) {
     return with_hook_at(level, w.geometry, tip);
   };
-  const Eigen::Vector3d x_v(std::cos(w.object.heading), std::sin(w.object.heading), 0.0);
-  const Eigen::Vector3d inside = w.object.centre - insert_radius * x_v + insert_depth * up;
+  const int spokes = w.object.spokes;
+  const double between_spokes =
+      w.object.heading + std::numbers::pi * (2 * ((spokes - 1) / 2) + 1) / spokes;
+  const Eigen::Vector3d inward(-std::cos(between_spokes), -std::sin(between_spokes), 0.0);
+  const Eigen::Vector3d inside = w.object.centre - insert_radius * inward + insert_depth * up;
   const std::string approach_from = c.get_choice("task.approach_from", "side", {"side", "above"});
-  // "side": the hook 5 cm above the rim, just outside it (the distance and vertical terms then
-  // draw it in over the rim); "above": down into the wheel between two spokes.
   const bool above = approach_from == "above";
   task.start = above ? hook_at(inside + start_distance * up) : probe.hover_state(start_distance);
   const InteractionState approach = above ? hook_at(inside) : probe.hover_state(0.0);
@@ -146,17 +166,27 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   const ValveCost retreat_cost = free_flight(retreat);
   auto o_star = task.object_reference;
   auto interaction_start = std::make_shared<double>(std::nan(""));
+  // The copy of interaction_cost below trips GCC's -Wmaybe-uninitialized on the disengaged
+  // std::optional<DistanceCost::Spokes> inside it (GCC bug 80635, as at that struct).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
   task.cost_for_mode = [=](runtime::Mode m, double t, const InteractionState& x) {
     if (m != runtime::Mode::interaction) return m == runtime::Mode::approach ? approach_cost : retreat_cost;
     if (std::isnan(*interaction_start)) *interaction_start = t;
     *o_star = reference(t - *interaction_start, x);
     ValveCost cost = interaction_cost;
     cost.term<ObjectCost>().reference = *o_star;
+    cost.term<PullCost>().reference = *o_star;
     // The spokes to push are those ahead in the direction o* lies in.
     auto& spokes = cost.term<DistanceCost>().spokes;
     if (spokes) spokes->direction = *o_star >= x.object_angle ? 1 : -1;
     return cost;
   };
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
   using Rule = runtime::ModeRule<InteractionState>;
   const auto near = [](const InteractionState& goal, double tolerance) {
@@ -170,11 +200,17 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
                     .criterion = near(retreat, 0.1)};
   task.modes = runtime::ModeMachine<InteractionState>(approach_rule, std::move(interaction),
                                                       retreat_rule);
-  std::ostringstream meta;
-  meta << "{\"object\": \"valve\", \"centre\": [" << w.object.centre.x() << ", "
-       << w.object.centre.y() << ", " << w.object.centre.z()
-       << "], \"radius\": " << w.object.rim_radius << "}";
-  task.meta_json = meta.str();
+  const auto& v = w.object;
+  task.meta = {{"object", "valve"},
+               {"centre", {v.centre.x(), v.centre.y(), v.centre.z()}},
+               {"heading", v.heading},
+               {"radius", v.rim_radius},
+               {"rim_section_radius", v.rim_section_radius},
+               {"spokes", v.spokes},
+               {"spoke_radius", v.spoke_radius},
+               {"hub_radius", v.hub_radius},
+               {"hub_height", v.hub_height},
+               {"am", manipulator_meta(w.geometry)}};
   return task;
 }
 

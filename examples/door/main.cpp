@@ -5,7 +5,6 @@
 #include <memory>
 #include <numbers>
 #include <optional>
-#include <sstream>
 
 #include "amppi/bullet/door.hpp"
 #include "amppi/costs/interaction.hpp"
@@ -23,7 +22,7 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 struct DoorScenario {
-  InteractionTask<bullet_detail::DoorBody, DoorCost> task;
+  InteractionTask<DoorBody, DoorCost> task;
   double interaction_duration = 20.0;
   double target_angle = 85.0 * kDeg;
   double clear_distance = 0.15;
@@ -39,6 +38,20 @@ DoorScenario make_scenario(Config& c) {
   w.object.mass = c.get<double>("door.mass", w.object.mass, positive());
   w.object.handle_leg_inset =
       c.get<double>("door.handle_leg_inset", w.object.handle_leg_inset, non_negative());
+  // The door's geometry (DoorParams; validate() below checks that the parts fit together).
+  w.object.width = c.get<double>("door.width", w.object.width, positive());
+  w.object.height = c.get<double>("door.height", w.object.height, positive());
+  w.object.max_angle =
+      c.get<double>("door.max_angle_deg", w.object.max_angle / kDeg, Range{0.0, 179.0, true}) *
+      kDeg;
+  w.object.handle_height = c.get<double>("door.handle_height", w.object.handle_height, positive());
+  w.object.handle_length = c.get<double>("door.handle_length", w.object.handle_length, positive());
+  w.object.handle_standoff =
+      c.get<double>("door.handle_standoff", w.object.handle_standoff, positive());
+  w.object.hinge_side = c.get_choice("door.hinge_side", "right", {"right", "left"}) == "left"
+                            ? DoorParams::HingeSide::left
+                            : DoorParams::HingeSide::right;
+  read_manipulator(c, w);
   // r_o of eq. (19) in the middle of the gap behind the bar, not on the bar's axis: from the
   // axis, a hook that slipped off and hovers in front of the bar is within d_min as much as one
   // behind it, and nothing draws it back (docs/tuning.md: with eq. (18)'s square, 7 of 10 seeds
@@ -49,12 +62,26 @@ DoorScenario make_scenario(Config& c) {
                                                 : DoorParams::DistanceReference::bar_axis;
   read_physics(c, w.physics);
   c.validated("door", [&] { w.validate(); });
+  // Model mismatch: the plant's door and AM where they differ from the planner's model.
+  DoorWorldParams plant = w;
+  plant.object.mass = c.get<double>("plant.door.mass", w.object.mass, positive());
+  plant.object.hinge_friction =
+      c.get<double>("plant.door.hinge_friction", w.object.hinge_friction, non_negative());
+  plant.object.hinge_damping =
+      c.get<double>("plant.door.hinge_damping", w.object.hinge_damping, non_negative());
+  read_plant_manipulator(c, plant);
+  c.validated("plant", [&] { plant.validate(); });
+  s.task.plant = plant;
 
   const double start_distance = c.get<double>("task.start_distance", 0.6, positive());
   const double retreat_distance = c.get<double>("task.retreat_distance", 0.6, positive());
   s.interaction_duration = c.get<double>("task.interaction_duration", 20.0, positive());
-  const double o_star = c.get<double>("task.reference_deg", 90.0, between(0.0, 90.0)) * kDeg;
-  s.target_angle = c.get<double>("task.success_deg", 85.0, between(0.0, 90.0)) * kDeg;
+  // o* is the door's full opening, success 5 deg short of it (the paper: 90 and 85 deg).
+  const double max_deg = w.object.max_angle / kDeg;
+  const double o_star = c.get<double>("task.reference_deg", max_deg, between(0.0, max_deg)) * kDeg;
+  s.target_angle =
+      c.get<double>("task.success_deg", std::max(0.0, o_star / kDeg - 5.0), between(0.0, max_deg)) *
+      kDeg;
   const double approach_max = c.get<double>("task.approach_max_time", 8.0, positive());
   const double retreat_max = c.get<double>("task.retreat_max_time", 8.0, positive());
 
@@ -84,6 +111,13 @@ DoorScenario make_scenario(Config& c) {
       c.get<double>("weights.door.Q_or", 100.0, non_negative());
   // Not in Table II: keeps the platform upright while the attitude is otherwise free.
   interaction.term<TiltCost>().weight = c.get<double>("weights.door.Q_tilt", 50.0, non_negative());
+  // Not in Table II: charges for the pull not applied, so that a stiff hinge is worth pulling
+  // before it moves (PullCost; docs/tuning.md). Q_pull = 0: the paper's cost.
+  auto& pull = interaction.term<PullCost>();
+  pull.weight = c.get<double>("weights.door.Q_pull", 10.0, non_negative());
+  pull.max_force = c.get<double>("weights.door.pull_max_force", 10.0, positive());
+  pull.band = c.get<double>("weights.door.pull_band_deg", 6.0, positive()) * kDeg;
+  pull.reference = o_star;
 
   // Poses from the door's geometry: the hook comes level with the top of the handle and
   // passes over it into the gap between bar and panel, its tip 2.5 cm below the bar's top:
@@ -172,12 +206,26 @@ DoorScenario make_scenario(Config& c) {
                     }};
   s.task.modes = runtime::ModeMachine<InteractionState>(approach_rule, interaction_rule, retreat_rule);
 
-  std::ostringstream meta;
-  meta << "{\"object\": \"door\", \"hinge\": [" << w.object.hinge_position.x() << ", "
-       << w.object.hinge_position.y() << ", " << w.object.hinge_position.z()
-       << "], \"width\": " << w.object.width << ", \"closed_yaw\": " << w.object.heading
-       << ", \"opening_sign\": 1}";
-  s.task.meta_json = meta.str();
+  const auto& d = w.object;
+  s.task.meta = {
+      {"object", "door"},
+      {"hinge", {d.hinge_position.x(), d.hinge_position.y(), d.hinge_position.z()}},
+      {"heading", d.heading},
+      {"hinge_side", d.hinge_side == DoorParams::HingeSide::left ? "left" : "right"},
+      {"width", d.width},
+      {"height", d.height},
+      {"thickness", d.thickness},
+      {"max_angle", d.max_angle},
+      {"handle",
+       {{"length", d.handle_length}, {"standoff", d.handle_standoff},
+        {"radius", d.handle_radius}, {"leg_radius", d.handle_leg_radius},
+        {"leg_inset", d.handle_leg_inset}, {"edge_offset", d.handle_edge_offset},
+        {"height", d.handle_height}}},
+      {"am", manipulator_meta(w.geometry)},
+      // For scripts/plot.py: the closed panel's direction from the hinge, and o_d's sense.
+      {"closed_yaw", d.hinge_side == DoorParams::HingeSide::left ? d.heading + std::numbers::pi
+                                                                 : d.heading},
+      {"opening_sign", d.side_sign()}};
   s.clear_distance = c.get<double>("task.clear_distance", 0.15, positive());
   return s;
 }
@@ -200,7 +248,8 @@ int main(int argc, char** argv) {
     std::printf("door: K = %d rollouts x %d iterations x %d steps of %.3f s, %d threads, %s clock\n",
                 solver.rollouts, solver.iterations, solver.steps, solver.dt, solver.threads,
                 options.realtime ? "real-time" : "simulated");
-    const RunRecord run = run_experiment(s.task, options, solver, rt, log_every);
+    const RunRecord run = run_experiment(s.task, options, solver, rt, log_every,
+                                         nlohmann::json::parse(config.dump()));
     print_timing(run);
 
     // Criteria: the door at >= 85 deg when the interaction ends; only the hook touched it; the
@@ -217,8 +266,14 @@ int main(int argc, char** argv) {
     const bool clear = !last.hook_contact && !last.unwanted_contact && ee_to_handle > s.clear_distance;
     std::vector<Criterion> criteria;
     char text[160];
-    std::snprintf(text, sizeof text, "%.1f deg at the end of interaction (t = %.2f s)",
-                  angle_at_end / kDeg, end_interaction);
+    if (std::isnan(s.task.modes.entered(Mode::interaction))) {
+      std::snprintf(text, sizeof text, "the interaction never started (the approach did not end)");
+    } else if (std::isnan(end_interaction)) {
+      std::snprintf(text, sizeof text, "the interaction did not end before the run did");
+    } else {
+      std::snprintf(text, sizeof text, "%.1f deg at the end of interaction (t = %.2f s)",
+                    angle_at_end / kDeg, end_interaction);
+    }
     criteria.push_back({"door opened to >= " + std::to_string(static_cast<int>(std::lround(s.target_angle / kDeg))) + " deg",
                         !std::isnan(angle_at_end) && angle_at_end >= s.target_angle, text});
     criteria.push_back({"only the hook touched the door", !unwanted,

@@ -76,7 +76,8 @@ int main(int argc, char** argv) {
     std::printf("valve: K = %d rollouts x %d iterations x %d steps, %d threads, references %.1f / %.1f rad\n",
                 solver.rollouts, solver.iterations, solver.steps, solver.threads, alternation->high,
                 alternation->low);
-    const RunRecord run = run_experiment(task, options, solver, rt, log_every);
+    const RunRecord run = run_experiment(task, options, solver, rt, log_every,
+                                         nlohmann::json::parse(config.dump()));
     print_timing(run);
 
     std::vector<Criterion> criteria;

@@ -52,7 +52,8 @@ int main(int argc, char** argv) {
 
     std::printf("valve_disturbance: o* advancing at %.2f rad/s, %d disturbances of %.1f N for %.1f s\n",
                 rate, count, force.norm(), length);
-    const RunRecord run = run_experiment(task, options, solver, rt, log_every);
+    const RunRecord run = run_experiment(task, options, solver, rt, log_every,
+                                         nlohmann::json::parse(config.dump()));
     print_timing(run);
 
     // After each disturbance: the valve turns on by resume_angle within resume_window.

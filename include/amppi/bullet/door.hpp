@@ -1,6 +1,6 @@
-// The door world (paper §V-A, reference.md): a hinged shelf door with a vertical bar handle
-// standing off its panel near the free edge, hinge range 0-90 deg, hinge friction and damping;
-// DoorWorld is the Model that rolls the impedance-controlled AM out against it.
+// The door world (paper §V-A, reference.md): a hinged door with a vertical bar handle standing
+// off its panel near the free edge, hinged on either side, with an opening range, hinge friction
+// and damping; DoorWorld is the Model that rolls the impedance-controlled AM out against it.
 #pragma once
 
 #include <algorithm>
@@ -21,12 +21,18 @@ namespace amppi {
 /// Geometry, mass, placement and hinge of the door.
 ///
 /// Door frame O (`hinge_position`, `heading`): origin on the hinge axis at the panel's lower
-/// edge, z_O = z_W the hinge axis, x_O (at `heading` from x_W about z_W) from the hinge to the
-/// free edge of the closed panel, y_O the normal of the panel's handle side. The door opens
-/// towards +y_O (it is pulled), with o_d = rotation about +z_W, 0 (closed) to max_angle (open).
+/// edge, z_O = z_W the hinge axis, x_O at `heading` from x_W about z_W, y_O = z_O x x_O the
+/// normal of the panel's handle side, which faces the AM. Hinged on the right as the AM sees it
+/// (HingeSide::right, the paper's door), the closed panel runs from the hinge along +x_O to its
+/// free edge, and o_d is the rotation about +z_W; hinged on the left it is the mirror image: the
+/// panel runs along -x_O and o_d is the rotation about -z_W. Either way the door opens towards
+/// +y_O (it is pulled), o_d from 0 (closed) to max_angle (open).
 struct DoorParams {
+  /// Which side of the panel, as seen by the AM facing its handle side, the hinge is on.
+  enum class HingeSide { right, left };
   Eigen::Vector3d hinge_position{0.0, 0.0, 0.5};  ///< O in F_W [m]
   double heading = 0.0;                           ///< angle from x_W to x_O about z_W [rad]
+  HingeSide hinge_side = HingeSide::right;        ///< right: the paper's door
   double width = 0.36;       ///< panel, hinge to free edge [m]
   double height = 0.75;      ///< panel [m]
   double thickness = 0.018;  ///< panel [m]
@@ -102,11 +108,18 @@ struct DoorParams {
     if (!(max_angle < std::numbers::pi)) {
       detail::fail_parameter(owner, "max_angle", detail::to_text(max_angle), "less than pi");
     }
+    if (hinge_side != HingeSide::right && hinge_side != HingeSide::left) {
+      detail::fail_parameter(owner, "hinge_side",
+                             detail::to_text(static_cast<int>(hinge_side)), "right or left");
+    }
   }
+
+  /// +1 hinged on the right (the panel along +x_O, o_d about +z_W), -1 on the left.
+  double side_sign() const { return hinge_side == HingeSide::left ? -1.0 : 1.0; }
 
   /// The bar's axis end points (lower, upper) in O for the closed door.
   Eigen::Vector3d handle_bottom_in_door_frame() const {
-    return {width - handle_edge_offset, 0.5 * thickness + handle_standoff,
+    return {side_sign() * (width - handle_edge_offset), 0.5 * thickness + handle_standoff,
             handle_height - 0.5 * handle_length};
   }
   /// The bar's upper axis end point in O for the closed door.
@@ -132,13 +145,9 @@ struct DoorParams {
   }
 };
 
-namespace bullet_detail {
-
-/// Child indices of the door's compound shape.
-enum DoorPart : int { kPanel = 0, kHandleBar = 1, kHandleLegLow = 2, kHandleLegHigh = 3 };
-
-/// The door panel with its handle, turning about z_O (see RevoluteJoint): the body's frame is O
-/// turned by the door angle, so its shapes are placed in O.
+/// The door panel with its handle, turning about its hinge (see bullet_detail::RevoluteJoint,
+/// which turns it about +z_W by side_sign() o_d): the body's frame is O turned by that angle, so
+/// its shapes are placed in O. DoorWorld::object() returns it, for the door's geometry in F_W.
 class DoorBody {
  public:
   using Params = DoorParams;
@@ -153,9 +162,9 @@ class DoorBody {
         gap_bottom_(p.gap_bottom_in_door_frame()),
         gap_top_(p.gap_top_in_door_frame()) {
     btTransform t = btTransform::getIdentity();
-    t.setOrigin(btVector3(0.5 * p.width, 0.0, 0.5 * p.height));
+    t.setOrigin(btVector3(p.side_sign() * 0.5 * p.width, 0.0, 0.5 * p.height));
     shape_.addChildShape(t, &panel_);  // kPanel
-    t.setOrigin(to_bt(0.5 * (bar_bottom_ + bar_top_)));
+    t.setOrigin(bullet_detail::to_bt(0.5 * (bar_bottom_ + bar_top_)));
     shape_.addChildShape(t, &bar_);  // kHandleBar
     const double leg_y = 0.5 * p.thickness + 0.5 * p.handle_standoff;
     t.setOrigin(btVector3(bar_bottom_.x(), leg_y, p.lower_leg_height()));
@@ -169,13 +178,17 @@ class DoorBody {
     info.m_linearSleepingThreshold = 0.0;
     info.m_angularSleepingThreshold = 0.0;
     body_ = std::make_unique<btRigidBody>(info);
-    body_->setUserIndex(kObject);
+    body_->setUserIndex(bullet_detail::kObject);
     body_->forceActivationState(DISABLE_DEACTIVATION);
     // The panel about its edge: m (w^2 / 3 + d^2 / 12); the handle is massless.
     const double axis_inertia =
         p.mass * (p.width * p.width / 3.0 + p.thickness * p.thickness / 12.0);
-    joint_ = std::make_unique<RevoluteJoint>(*body_, p.hinge_position, p.heading, axis_inertia,
-                                             p.hinge_friction, p.hinge_damping, 0.0, p.max_angle);
+    // The joint turns about +z_W: o_d in [0, max_angle] is side_sign() o_d for it.
+    const double lower = p.hinge_side == DoorParams::HingeSide::left ? -p.max_angle : 0.0;
+    const double upper = p.hinge_side == DoorParams::HingeSide::left ? 0.0 : p.max_angle;
+    joint_ = std::make_unique<bullet_detail::RevoluteJoint>(
+        *body_, p.hinge_position, p.heading, axis_inertia, p.hinge_friction, p.hinge_damping,
+        lower, upper);
     set_state(0.0, 0.0);
   }
   DoorBody(const DoorBody&) = delete;
@@ -186,11 +199,18 @@ class DoorBody {
   const btRigidBody& body() const { return *body_; }
   btTypedConstraint& joint() { return joint_->constraint(); }
 
-  void set_state(double angle, double rate) { joint_->set_state(angle, rate); }
+  /// Puts the door at o_d = `angle` [rad] opening at `rate` [rad/s], at rest otherwise.
+  void set_state(double angle, double rate) {
+    joint_->set_state(p_.side_sign() * angle, p_.side_sign() * rate);
+  }
+  /// Before each Bullet step of h (the hinge's damping torque).
   void before_substep(double h) { joint_->before_substep(h); }
-  ObjectJoint& integrator() { return *joint_; }
-  double angle() const { return joint_->angle(); }
-  double rate() const { return joint_->rate(); }
+  /// The hinge, as the physics steps it.
+  bullet_detail::ObjectJoint& integrator() { return *joint_; }
+  /// o_d [rad]: 0 closed, max_angle open.
+  double angle() const { return p_.side_sign() * joint_->angle(); }
+  /// d o_d / dt [rad/s].
+  double rate() const { return p_.side_sign() * joint_->rate(); }
 
   /// Unit normal of the panel's handle side, F_W.
   Eigen::Vector3d normal() const {
@@ -211,6 +231,12 @@ class DoorBody {
     return closest_on_segment(world_point(gap_bottom_), world_point(gap_top_), point);
   }
 
+  /// d p / d o_d for a point p that turns with the door, F_W [m/rad].
+  Eigen::Vector3d motion_at(const Eigen::Vector3d& point) const {
+    const Eigen::Vector3d axis(0.0, 0.0, p_.side_sign());
+    return axis.cross(point - p_.hinge_position);
+  }
+
   /// A level pose in front of the handle: rod along -normal, hook tip at the bar's centre
   /// height, `distance` in front of the bar's axis.
   void hover_pose(const AerialManipulatorGeometry& g, double distance, Eigen::Vector3d& position,
@@ -226,7 +252,7 @@ class DoorBody {
 
  private:
   Eigen::Vector3d world_point(const Eigen::Vector3d& in_o) const {
-    return to_eigen(body_->getWorldTransform() * to_bt(in_o));
+    return bullet_detail::to_eigen(body_->getWorldTransform() * bullet_detail::to_bt(in_o));
   }
   static Eigen::Vector3d closest_on_segment(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                             const Eigen::Vector3d& point) {
@@ -243,13 +269,16 @@ class DoorBody {
   Eigen::Vector3d bar_bottom_, bar_top_;  // in O
   Eigen::Vector3d gap_bottom_, gap_top_;  // in O, DistanceReference::gap
   std::unique_ptr<btRigidBody> body_;
-  std::unique_ptr<RevoluteJoint> joint_;
+  std::unique_ptr<bullet_detail::RevoluteJoint> joint_;
 };
 
+namespace bullet_detail {
+/// Child indices of the door's compound shape.
+enum DoorPart : int { kPanel = 0, kHandleBar = 1, kHandleLegLow = 2, kHandleLegHigh = 3 };
 }  // namespace bullet_detail
 
 /// The door world as an amppi Model (see InteractionWorld).
-using DoorWorld = InteractionWorld<bullet_detail::DoorBody>;
+using DoorWorld = InteractionWorld<DoorBody>;
 using DoorWorldParams = DoorWorld::Params;  ///< The parameters of a DoorWorld.
 
 }  // namespace amppi

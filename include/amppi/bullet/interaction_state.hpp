@@ -37,6 +37,9 @@ struct InteractionState {
   /// Door: unit normal of the panel's handle side, F_W (eq. 21's surface normal). Valve: its
   /// rotation axis.
   Eigen::Vector3d object_normal = Eigen::Vector3d::UnitY();
+  /// d r_o / d o: how the object's point r_o moves per radian of o, F_W [m/rad] (its direction
+  /// is the one in which pushing at r_o turns the object towards larger o).
+  Eigen::Vector3d object_motion = Eigen::Vector3d::Zero();
   double floor_clearance = 0.0;  ///< height of the AM's lowest point above the floor plane [m]
 
   /// False once the simulation broke down (the solver gives such rollouts weight 0).

@@ -90,7 +90,7 @@ struct InteractionWorldParams {
 
 /// An amppi Model: the impedance-controlled AM and one articulated object in a Bullet world.
 ///
-/// `Object` (bullet_detail::DoorBody or ValveBody) owns the object's shapes, body and hinge;
+/// `Object` (DoorBody or ValveBody) owns the object's shapes, body and hinge;
 /// use the aliases DoorWorld and ValveWorld.
 ///
 /// step(a_r, dt), like FreeFlightModel::step: the reference's feedforward becomes a_r; then in
@@ -349,6 +349,7 @@ class InteractionWorld {
     state_.rod_direction = r_b.col(0);
     state_.object_point = scene_->object.closest_point(state_.end_effector);
     state_.object_normal = scene_->object.normal();
+    state_.object_motion = scene_->object.motion_at(state_.object_point);
     // Lowest point of the platform cylinder (axis z_B), of the hook tip and of the rod's end.
     const double axis_z = r_b(2, 2);
     const double platform =

@@ -1,5 +1,5 @@
-// The valve world (paper §V-B, reference.md): a 0.24 m hand wheel with three spokes turning
-// freely about a vertical axis, with friction; ValveWorld is the Model that rolls the
+// The valve world (paper §V-B, reference.md): a hand wheel (the paper's: 0.24 m, three spokes;
+// here any rim radius and 3-6 spokes) turning about a vertical axis, with friction; ValveWorld is the Model that rolls the
 // impedance-controlled AM out against it.
 #pragma once
 
@@ -29,7 +29,8 @@ struct ValveParams {
   double rim_radius = 0.11;          ///< rim centre line [m] (outer diameter 0.24 m)
   double rim_section_radius = 0.01;  ///< rim tube [m]
   int rim_segments = 16;             ///< capsules approximating the rim
-  double spoke_radius = 0.01;        ///< collision radius of the three spokes [m]
+  int spokes = 3;                    ///< spokes, evenly spaced, spoke 0 along x_V (3-6)
+  double spoke_radius = 0.01;        ///< collision radius of the spokes [m]
   double hub_radius = 0.02;          ///< [m]
   double hub_height = 0.03;          ///< [m]
   double mass = 0.5;                 ///< [kg]; inertia of a ring of radius rim_radius
@@ -51,6 +52,9 @@ struct ValveParams {
     detail::require_positive(owner, "mass", mass);
     bullet_detail::require_non_negative(owner, "friction", friction);
     bullet_detail::require_non_negative(owner, "damping", damping);
+    if (spokes < 3 || spokes > 6) {
+      detail::fail_parameter(owner, "spokes", detail::to_text(spokes), "in [3, 6]");
+    }
     if (rim_segments < 6 || rim_segments > 64) {
       detail::fail_parameter(owner, "rim_segments", detail::to_text(rim_segments),
                              "in [6, 64]");
@@ -63,10 +67,9 @@ struct ValveParams {
   }
 };
 
-namespace bullet_detail {
-
-/// The hand wheel, turning about z_V (see RevoluteJoint; no limit).
-/// Compound children: 0 hub, 1-3 spokes, then the rim's capsules.
+/// The hand wheel, turning about z_V (see bullet_detail::RevoluteJoint; no limit). Compound
+/// children: 0 hub, 1 to `spokes` the spokes, then the rim's capsules. ValveWorld::object()
+/// returns it, for the valve's geometry in F_W.
 class ValveBody {
  public:
   using Params = ValveParams;
@@ -77,10 +80,10 @@ class ValveBody {
         spoke_(p.spoke_radius, p.rim_radius - p.hub_radius),
         rim_(p.rim_section_radius,
              2.0 * p.rim_radius * std::sin(std::numbers::pi / p.rim_segments)),
-        shape_(true, 4 + p.rim_segments) {
+        shape_(true, 1 + p.spokes + p.rim_segments) {
     shape_.addChildShape(btTransform::getIdentity(), &hub_);
-    for (int i = 0; i < 3; ++i) {
-      const double a = 2.0 * std::numbers::pi * i / 3.0;
+    for (int i = 0; i < p.spokes; ++i) {
+      const double a = 2.0 * std::numbers::pi * i / p.spokes;
       const double r = 0.5 * (p.rim_radius + p.hub_radius);
       shape_.addChildShape(
           btTransform(btQuaternion(btVector3(0, 0, 1), a), btVector3(r * std::cos(a), r * std::sin(a), 0.0)),
@@ -100,10 +103,10 @@ class ValveBody {
     info.m_linearSleepingThreshold = 0.0;
     info.m_angularSleepingThreshold = 0.0;
     body_ = std::make_unique<btRigidBody>(info);
-    body_->setUserIndex(kObject);
+    body_->setUserIndex(bullet_detail::kObject);
     body_->forceActivationState(DISABLE_DEACTIVATION);
     // A ring of radius rim_radius about its axis.
-    joint_ = std::make_unique<RevoluteJoint>(*body_, p.centre, p.heading,
+    joint_ = std::make_unique<bullet_detail::RevoluteJoint>(*body_, p.centre, p.heading,
                                              p.mass * p.rim_radius * p.rim_radius, p.friction,
                                              p.damping);
     set_state(0.0, 0.0);
@@ -116,15 +119,25 @@ class ValveBody {
   const btRigidBody& body() const { return *body_; }
   btTypedConstraint& joint() { return joint_->constraint(); }
 
+  /// Puts the wheel at o_v = `angle` [rad] turning at `rate` [rad/s].
   void set_state(double angle, double rate) { joint_->set_state(angle, rate); }
+  /// Before each Bullet step of h (the joint's damping torque).
   void before_substep(double h) { joint_->before_substep(h); }
-  ObjectJoint& integrator() { return *joint_; }
+  /// The joint, as the physics steps it.
+  bullet_detail::ObjectJoint& integrator() { return *joint_; }
+  /// o_v [rad], counting turns.
   double angle() const { return joint_->angle(); }
+  /// d o_v / dt [rad/s].
   double rate() const { return joint_->rate(); }
 
   /// The rotation axis z_V, F_W.
   Eigen::Vector3d normal() const { return joint_->axis(); }
   Eigen::Vector3d centre() const { return joint_->origin(); }
+
+  /// d p / d o_v for a point p that turns with the wheel, F_W [m/rad].
+  Eigen::Vector3d motion_at(const Eigen::Vector3d& point) const {
+    return joint_->axis().cross(point - centre());
+  }
 
   /// The point of the rim's centre line closest to p (r_o of eq. 19).
   Eigen::Vector3d closest_point(const Eigen::Vector3d& point) const {
@@ -157,13 +170,11 @@ class ValveBody {
   btCapsuleShapeX rim_;
   btCompoundShape shape_;
   std::unique_ptr<btRigidBody> body_;
-  std::unique_ptr<RevoluteJoint> joint_;
+  std::unique_ptr<bullet_detail::RevoluteJoint> joint_;
 };
 
-}  // namespace bullet_detail
-
 /// The valve world as an amppi Model (see InteractionWorld).
-using ValveWorld = InteractionWorld<bullet_detail::ValveBody>;
+using ValveWorld = InteractionWorld<ValveBody>;
 using ValveWorldParams = ValveWorld::Params;  ///< The parameters of a ValveWorld.
 
 }  // namespace amppi

@@ -243,40 +243,76 @@ struct TiltCost {
   }
 };
 
+/// Pulling towards o* (not in the paper): Q_p |s| (F_max - min(f_t, F_max)), with
+/// s = clamp((o* - o) / band, -1, 1), and f_t = sign(s) f_i . t >= 0 the part of the hook's force
+/// f_i (eq. 20) along t, the unit direction in which the object's point r_o moves as o grows
+/// (x.object_motion): the force that turns the object towards o*. Default 0: the paper's cost.
+///
+/// Why: eq. (18) changes only once the object moves, and a hinge or valve with friction moves
+/// only once the hook pushes past its breakaway force (a 1 N m door hinge: 3 N at the handle).
+/// Below that every rollout leaves o where it was, so the rollouts that push cost only more
+/// (eq. 20) and the optimizer settles on not pushing: the hook rested behind the bar touching
+/// nothing for 20 s (docs/tuning.md). This term charges for the force not applied, so the
+/// rollouts that push harder are cheaper before anything moves; with eq. (20) the cheapest push
+/// is f_t = Q_p |s| / (2 Q_f), capped at F_max, and it fades within `band` of o*, so the hook
+/// never leans on an object held at o* (a door at its stop).
+struct PullCost {
+  /// Its name in a TermCost.
+  static constexpr std::string_view name = "pull";
+  double weight = 0.0;      ///< Q_p [1/N]
+  double reference = 0.0;   ///< o* [rad] (the task keeps it equal to ObjectCost's)
+  double band = 0.1;        ///< |o* - o| below which the pull fades linearly to 0 [rad]
+  double max_force = 10.0;  ///< F_max: a push beyond it earns nothing more [N]
+
+  /// The pull cost at x, from x.object_angle, x.hook_force and x.object_motion.
+  template <class State>
+  double operator()(const State& x) const {
+    if (weight == 0.0) return 0.0;
+    const double s = std::clamp((reference - x.object_angle) / band, -1.0, 1.0);
+    const double lever = x.object_motion.norm();
+    const double along = lever > 1e-9 ? x.hook_force.dot(x.object_motion) / lever : 0.0;
+    const double pushed = std::clamp(s >= 0.0 ? along : -along, 0.0, max_force);
+    return weight * std::abs(s) * (max_force - pushed);
+  }
+};
+
 /// The door task's cost in interaction mode, Table II: Q_d 100, d_min 0.03 m, Q_f 1, Q_o 150
 /// with o* = 90 deg, Q_or 100, Q_pos 0, Q_att 0; plus floor clearance and unwanted contact.
 /// Terms, in order: pose (17), object (18), distance (19), force (20), orthogonality (21),
-/// floor, contact, tilt (off). Weights live in each term; the TermCost stage weights (all 1) switch terms
+/// floor, contact, tilt (off), pull (off). Weights live in each term; the TermCost stage weights (all 1) switch terms
 /// on and off (e.g. for the approach and retreat modes).
 template <class State>
-class DoorCostFor : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost,
-                                    OrthogonalityCost, FloorCost, UnwantedContactCost, TiltCost> {
+class DoorCostFor
+    : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, OrthogonalityCost,
+                      FloorCost, UnwantedContactCost, TiltCost, PullCost> {
   using Base = TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, OrthogonalityCost,
-                        FloorCost, UnwantedContactCost, TiltCost>;
+                        FloorCost, UnwantedContactCost, TiltCost, PullCost>;
 
  public:
   DoorCostFor()
       : Base(PoseCost{.position_weight = 0.0, .attitude_weight = 0.0},
              ObjectCost{.reference = std::numbers::pi / 2, .weight = 150.0},
              DistanceCost{.weight = 100.0, .threshold = 0.03}, ForceCost{.weight = 1.0},
-             OrthogonalityCost{.weight = 100.0}, FloorCost{}, UnwantedContactCost{}, TiltCost{}) {}
+             OrthogonalityCost{.weight = 100.0}, FloorCost{}, UnwantedContactCost{}, TiltCost{},
+             PullCost{}) {}
 };
 
 /// The valve task's cost in interaction mode, Table II: Q_d 100, d_min 0.08 m, Q_f 1, Q_o 1
 /// (o* = 0, set it), Q_pos 0, Q_att 10; plus floor clearance and unwanted contact. Terms, in
-/// order: pose (17), object (18), distance (19), force (20), floor, contact, tilt (off).
+/// order: pose (17), object (18), distance (19), force (20), floor, contact, tilt (off), pull
+/// (off).
 template <class State>
 class ValveCostFor : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost,
-                                     FloorCost, UnwantedContactCost, TiltCost> {
+                                     FloorCost, UnwantedContactCost, TiltCost, PullCost> {
   using Base = TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, FloorCost,
-                        UnwantedContactCost, TiltCost>;
+                        UnwantedContactCost, TiltCost, PullCost>;
 
  public:
   ValveCostFor()
       : Base(PoseCost{.position_weight = 0.0, .attitude_weight = 10.0},
              ObjectCost{.reference = 0.0, .weight = 1.0},
              DistanceCost{.weight = 100.0, .threshold = 0.08}, ForceCost{.weight = 1.0},
-             FloorCost{}, UnwantedContactCost{}, TiltCost{}) {}
+             FloorCost{}, UnwantedContactCost{}, TiltCost{}, PullCost{}) {}
 };
 
 /// The costs on the Bullet worlds' state.
