@@ -60,6 +60,11 @@ inline runtime::RuntimeConfig read_runtime(Config& c) {
   r.attitude_noise = c.get<double>("estimate_noise.attitude", 0.0, non_negative());
   r.velocity_noise = c.get<double>("estimate_noise.velocity", 0.0, non_negative());
   r.noise_seed = static_cast<std::uint64_t>(c.get<int>("estimate_noise.seed", 1, non_negative()));
+  // Not in the paper: the controller learns the plant's weight during the approach
+  // (RuntimeConfig::weight_estimation_gain; docs/tuning.md). 0: eq. (10) as written.
+  r.weight_estimation_gain = c.get<double>("controller.weight_estimation_gain", 8.0, non_negative());
+  r.weight_estimation_limit =
+      c.get<double>("controller.weight_estimation_limit", 10.0, non_negative());
   return r;
 }
 

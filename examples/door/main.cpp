@@ -111,6 +111,12 @@ DoorScenario make_scenario(Config& c) {
       c.get<double>("weights.door.Q_or", 100.0, non_negative());
   // Not in Table II: keeps the platform upright while the attitude is otherwise free.
   interaction.term<TiltCost>().weight = c.get<double>("weights.door.Q_tilt", 50.0, non_negative());
+  // 100 per step of unwanted contact (DoorCost's default: 10; the valve example's 100): at 10,
+  // rollouts that grazed the bar's top with the rod while pulling (pitch 0.1-0.3 rad, 12-20 ms)
+  // cost less than what the pull gained, and 3 of 39 sweep scenes failed "only the hook
+  // touched"; at 100 those three passed (docs/tuning.md).
+  interaction.term<UnwantedContactCost>().weight =
+      c.get<double>("weights.door.Q_contact", 100.0, non_negative());
   // Not in Table II: charges for the pull not applied, so that a stiff hinge is worth pulling
   // before it moves (PullCost; docs/tuning.md). Q_pull = 0: the paper's cost.
   auto& pull = interaction.term<PullCost>();

@@ -98,6 +98,58 @@ TEST(DoorWorld, HookBehindTheHandlePulledAwayOpensTheDoor) {
   EXPECT_LT((world.state().end_effector - world.state().object_point).norm(), 0.03);
 }
 
+/// `x` reflected in the door's x_O = 0 plane (the panel's hinge side to the other side): the
+/// state of the mirror image of the scene, for a door hinged on the other side.
+InteractionState mirrored_in_door_frame(InteractionState x, const DoorParams& d) {
+  const Eigen::Matrix3d r_wo = bullet_detail::heading_rotation(d.heading);
+  const Eigen::Matrix3d m = r_wo * Eigen::Vector3d(-1.0, 1.0, 1.0).asDiagonal() * r_wo.transpose();
+  const auto reflect_point = [&](const Eigen::Vector3d& p) {
+    return Eigen::Vector3d(d.hinge_position + m * (p - d.hinge_position));
+  };
+  // The reflected AM has its rod and z_B reflected and y_B reversed (a rotation again: the AM
+  // is symmetric in y_B). The state is at rest but for the reference's linear velocity.
+  x.body.position = reflect_point(x.body.position);
+  x.body.attitude = m * x.body.attitude * Eigen::Vector3d(1.0, -1.0, 1.0).asDiagonal();
+  x.reference.position = reflect_point(x.reference.position);
+  x.reference.attitude = m * x.reference.attitude * Eigen::Vector3d(1.0, -1.0, 1.0).asDiagonal();
+  x.reference.linear_velocity = m * x.reference.linear_velocity;
+  return x;
+}
+
+TEST(DoorWorld, LeftHingedDoorIsTheMirrorImageAndOpensTheSameWay) {
+  DoorWorldParams right;
+  DoorWorldParams left;  // (not a copy of right: GCC bug 80635 misfires on it)
+  left.object.hinge_side = DoorParams::HingeSide::left;
+  DoorWorld right_world(right), left_world(left);
+  // Closed, the left door's handle is the right one's reflected in the hinge's plane.
+  const Eigen::Vector3d hinge = right.object.hinge_position;
+  const Eigen::Vector3d r = right_world.object().handle_top() - hinge;
+  const Eigen::Vector3d l = left_world.object().handle_top() - hinge;
+  EXPECT_NEAR(l.x(), -r.x(), 1e-12);
+  EXPECT_NEAR(l.y(), r.y(), 1e-12);
+  EXPECT_NEAR(l.z(), r.z(), 1e-12);
+  EXPECT_TRUE(left_world.object().normal().isApprox(right_world.object().normal(), 1e-12));
+  // The same pull, reflected: both doors open (o_d > 0), by nearly the same angle.
+  const InteractionState x_right = testing::pulling_door_state(right_world);
+  right_world.reset(x_right);
+  left_world.reset(mirrored_in_door_frame(x_right, right.object));
+  for (int i = 0; i < 150; ++i) {
+    right_world.step(Vector6d::Zero(), kDt);
+    left_world.step(Vector6d::Zero(), kDt);
+    // How r_o moves as o_d grows: about -z_W through the hinge, towards the AM's side.
+    const InteractionState& x = left_world.state();
+    const Eigen::Vector3d expected = -Eigen::Vector3d::UnitZ().cross(x.object_point - hinge);
+    EXPECT_TRUE(x.object_motion.isApprox(expected, 1e-12)) << "step " << i;
+    EXPECT_GT(x.object_motion.normalized().dot(x.object_normal), 0.95) << "step " << i;
+  }
+  EXPECT_GT(right_world.state().object_angle, 0.3);
+  EXPECT_GT(left_world.state().object_angle, 0.3);
+  EXPECT_NEAR(left_world.state().object_angle, right_world.state().object_angle, 0.05);
+  // Its panel turned about -z_W: the handle moved towards +y (the AM's side), the free edge
+  // towards the hinge's x.
+  EXPECT_GT(left_world.object().handle_top().y(), 0.1);
+}
+
 TEST(DoorWorld, HookRolledInBehindTheBarThenPulledOpensTheDoor) {
   // The insertion the paper describes, on a handle with its standoffs at the bar's ends (a hook
   // cannot drop in behind it from above): level, the hook beside the bar (2 cm to its hinge

@@ -67,6 +67,33 @@ TEST(InteractionCosts, OrthogonalityIsEquation21) {
   EXPECT_NEAR(c(x), 100.0, 1e-12);
 }
 
+TEST(InteractionCosts, PullChargesForThePushNotAppliedTowardsTheReference) {
+  InteractionState x = state();
+  x.object_angle = 0.0;
+  x.object_motion = Eigen::Vector3d(0.0, 0.3, 0.0);  // r_o moves along +y as o grows
+  PullCost pull{.weight = 10.0, .reference = 1.0, .band = 0.1, .max_force = 8.0};
+  x.hook_force.setZero();
+  EXPECT_DOUBLE_EQ(pull(x), 80.0);  // nothing pushed: Q_p F_max
+  x.hook_force = Eigen::Vector3d(2.0, 3.0, 0.0);
+  EXPECT_DOUBLE_EQ(pull(x), 50.0);  // 3 N along the motion
+  x.hook_force = Eigen::Vector3d(0.0, 12.0, 0.0);
+  EXPECT_DOUBLE_EQ(pull(x), 0.0);   // beyond F_max, nothing more
+  x.hook_force = Eigen::Vector3d(0.0, -3.0, 0.0);
+  EXPECT_DOUBLE_EQ(pull(x), 80.0);  // pushing the wrong way earns nothing
+  // Past o*, the push that turns it back counts; within the band the charge fades.
+  x.object_angle = 1.5;
+  EXPECT_DOUBLE_EQ(pull(x), 50.0);
+  x.object_angle = 0.95;
+  x.hook_force.setZero();
+  EXPECT_NEAR(pull(x), 0.5 * 80.0, 1e-9);
+  x.object_angle = 1.0;
+  EXPECT_DOUBLE_EQ(pull(x), 0.0);
+  // Off by default: the paper's cost.
+  EXPECT_DOUBLE_EQ(PullCost{}(x), 0.0);
+  EXPECT_DOUBLE_EQ(DoorCost{}.term<PullCost>().weight, 0.0);
+  EXPECT_DOUBLE_EQ(ValveCost{}.term<PullCost>().weight, 0.0);
+}
+
 TEST(InteractionCosts, FloorAndUnwantedContact) {
   const FloorCost floor{.weight = 100.0, .threshold = 0.1};
   const UnwantedContactCost contact{.weight = 10.0};

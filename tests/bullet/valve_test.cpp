@@ -62,6 +62,29 @@ TEST(ValveWorld, FrictionStopsItSymmetrically) {
   EXPECT_NEAR(forward, turned, h * 3.0);
 }
 
+TEST(ValveWorld, SpokeCountAndRimRadiusShapeTheWheel) {
+  for (int spokes = 3; spokes <= 6; ++spokes) {
+    ValveWorldParams p;
+    p.object.spokes = spokes;
+    p.object.rim_radius = 0.15;
+    ValveWorld world(p);
+    const auto* shape =
+        static_cast<const btCompoundShape*>(world.object().body().getCollisionShape());
+    EXPECT_EQ(shape->getNumChildShapes(), 1 + spokes + p.object.rim_segments);
+    // Spoke i lies along heading + 2 pi i / n.
+    for (int i = 1; i <= spokes; ++i) {
+      const btVector3 c = shape->getChildTransform(i).getOrigin();
+      const double a = 2.0 * std::numbers::pi * (i - 1) / spokes;
+      EXPECT_NEAR(std::atan2(c.y(), c.x()), std::remainder(a, 2.0 * std::numbers::pi), 1e-12);
+    }
+  }
+  ValveParams bad;
+  for (int spokes : {0, 2, 7}) {
+    bad.spokes = spokes;
+    EXPECT_THROW(bad.validate(), std::invalid_argument) << spokes;
+  }
+}
+
 TEST(ValveWorld, HookPushingASpokeTurnsItBothWays) {
   ValveWorld world;
   const Eigen::Vector3d centre = world.params().object.centre;

@@ -62,6 +62,16 @@ struct RuntimeConfig {
   double velocity_noise = 0.0;  ///< [m/s] on v and [rad/s] on omega, both in F_B.
   /// Seed of the estimate noise.
   std::uint64_t noise_seed = 1;
+  /// Weight estimation (not in the paper): while the mode is Mode::approach (free flight,
+  /// before any contact) the controller integrates the vertical tracking error z - z_r into a
+  /// force along z_W, gain weight_estimation_gain [N/(m s)], clamped to +-weight_estimation_limit
+  /// [N], and keeps that force from then on. A plant heavier or lighter than the planner's model
+  /// (a payload, another battery) then no longer hangs below or floats above its reference:
+  /// 0.33 kg of mismatch is 3.2 N, which Table I's 15 N/m stiffness turns into 21 cm. The
+  /// planner's model does not simulate it: it makes the plant behave like the model. 0: off,
+  /// eq. (10) as the paper writes it.
+  double weight_estimation_gain = 0.0;
+  double weight_estimation_limit = 0.0;  ///< [N]
   /// Forces on the end-effector; overlapping ones add up.
   std::vector<Disturbance> disturbances;
   bool stop_when_done = true;  ///< end the run when the mode machine reaches Mode::done
@@ -82,6 +92,10 @@ struct RuntimeConfig {
     for (double v : {position_noise, attitude_noise, velocity_noise}) {
       check(std::isfinite(v) && v >= 0.0, "estimate noise", v, "finite and >= 0");
     }
+    check(std::isfinite(weight_estimation_gain) && weight_estimation_gain >= 0.0,
+          "weight_estimation_gain", weight_estimation_gain, "finite and >= 0");
+    check(std::isfinite(weight_estimation_limit) && weight_estimation_limit >= 0.0,
+          "weight_estimation_limit", weight_estimation_limit, "finite and >= 0");
     for (const auto& d : disturbances) {
       check(std::isfinite(d.start) && std::isfinite(d.end) && d.end > d.start,
             "disturbances.end", d.end, "finite and after its start");
@@ -329,6 +343,7 @@ class Runtime {
     hold.attitude = plant_.body().attitude;
     executing_.trajectory.push_back(0.0, hold);
     wrench_.setZero();
+    weight_correction_ = 0.0;
     estimate_ = plant_.estimate();
     estimate_.reference = hold;
     latest_estimate_ = estimate_;
@@ -365,6 +380,16 @@ class Runtime {
     modes_.update(estimate_, t);
     planner_.set_cost(cost_for_mode_(modes_.mode(), t, estimate_));
     wrench_ = controller_.wrench(estimate_.body, estimate_.reference);
+    if (config_.weight_estimation_gain > 0.0) {
+      if (modes_.mode() == Mode::approach) {
+        const double error = estimate_.body.position.z() - estimate_.reference.position.z();
+        weight_correction_ = std::clamp(
+            weight_correction_ - config_.weight_estimation_gain * error / config_.rates.controller,
+            -config_.weight_estimation_limit, config_.weight_estimation_limit);
+      }
+      wrench_.template head<3>() +=
+          estimate_.body.attitude.transpose() * Eigen::Vector3d(0.0, 0.0, weight_correction_);
+    }
     if (on_tick) {
       on_tick(TickRecord<State>{t, modes_.mode(), estimate_, estimate_.reference, wrench_,
                                 disturbed_});
@@ -471,6 +496,7 @@ class Runtime {
   State estimate_ = plant_.estimate();
   State latest_estimate_ = plant_.estimate();
   Vector6d wrench_ = Vector6d::Zero();
+  double weight_correction_ = 0.0;  // RuntimeConfig::weight_estimation_gain's force, z_W [N]
   bool disturbed_ = false;
   double last_time_ = 0.0;
   RunSummary summary_;
