@@ -9,7 +9,8 @@
 // bodies needs none of them: its pairs are known when it is built, it is one island, and its
 // non-empty manifolds can be sorted by what they connect. With those three replaced, a reset
 // that clears the manifolds' cached points makes the next rollout bit-identical to one in a
-// freshly built world (tests/bullet/reset_test.cpp checks it).
+// freshly built world (tests/bullet/conformance_test.cpp checks it, in
+// RolloutAfterThirtyOthersIsBitIdenticalAndMatchesAFreshWorld).
 #pragma once
 
 #include <algorithm>
