@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The README's main command: installs what is missing, builds the examples, runs the door and
-# valve experiments and renders their plots. Logs and PNGs land in results/ (or $1).
+# The README's main command: installs what is missing, builds the examples, runs the
+# free-flight, door, valve and valve-disturbance examples and renders their plots with
+# scripts/plot.py. Logs and PNGs land in results/ (or $1); it exits 1 if any of them failed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
