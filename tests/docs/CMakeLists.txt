@@ -75,3 +75,17 @@ if(TARGET amppi_docs AND AMPPI_DOCS_WARNINGS_AS_ERRORS)
     COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target amppi_docs)
   set_tests_properties(docs_api_reference PROPERTIES TIMEOUT 300 LABELS docs)
 endif()
+
+# What the pages quote from the repository exists: file paths (README.md, docs/*.md, and the
+# headers' comments), the configuration keys of docs/tuning.md (read by some example) and
+# tuning.md's row for every SolverConfig field. The script reads everything when it runs, so
+# the test follows later edits of the pages and the sources without a re-configure.
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME docs_quoted_references
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_references.py
+            ${PROJECT_SOURCE_DIR})
+  set_tests_properties(docs_quoted_references PROPERTIES TIMEOUT 60 LABELS docs)
+else()
+  message(STATUS "amppi: no Python 3; docs_quoted_references is not a test")
+endif()
