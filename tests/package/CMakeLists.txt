@@ -31,7 +31,7 @@ add_test(NAME package_add_subdirectory
           ${CMAKE_CURRENT_BINARY_DIR}/add_subdirectory
           --build-generator ${CMAKE_GENERATOR}
           --build-options -DAMPPI_CONSUME=add_subdirectory -DAMPPI_SOURCE_DIR=${PROJECT_SOURCE_DIR}
-                          -DCMAKE_BUILD_TYPE=Release
+                          -DAMPPI_EXPECTED_VERSION=${PROJECT_VERSION} -DCMAKE_BUILD_TYPE=Release
           --test-command ${CMAKE_CURRENT_BINARY_DIR}/add_subdirectory/consumer)
 
 # A version the package does not offer is refused with CMake's version message.

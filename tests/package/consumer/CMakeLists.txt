@@ -20,6 +20,19 @@ endif()
 
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE amppi::core)
+# amppi/version.hpp must say the version CMake knows amppi by: found, the package's version
+# file's; as a subproject, the one the caller passes (project() sets amppi_VERSION in amppi's
+# own scope only).
+set(AMPPI_EXPECTED_VERSION "" CACHE STRING "amppi's version according to CMake (subproject)")
+if(AMPPI_CONSUME STREQUAL "find_package")
+  set(expected_version ${amppi_VERSION})
+else()
+  set(expected_version ${AMPPI_EXPECTED_VERSION})
+endif()
+if(NOT expected_version)
+  message(FATAL_ERROR "amppi_consumer: no version to check amppi/version.hpp against")
+endif()
+target_compile_definitions(consumer PRIVATE AMPPI_CONSUMER_EXPECTED_VERSION="${expected_version}")
 if(AMPPI_CONSUMER_WITH_BULLET)
   target_link_libraries(consumer PRIVATE amppi::bullet)
   target_compile_definitions(consumer PRIVATE AMPPI_CONSUMER_WITH_BULLET)

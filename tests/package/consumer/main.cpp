@@ -1,8 +1,20 @@
 // A user's program: a model of its own, solved by amppi's MPPI. Exits 0 when it converges.
+// It also checks that amppi/version.hpp carries the version CMake found amppi at.
 #include <amppi/core/solver.hpp>
+#include <amppi/version.hpp>
 
 #include <cmath>
 #include <cstdio>
+#include <string_view>
+
+#define CONSUMER_TEXT(x) #x
+#define CONSUMER_NUMBER_TEXT(x) CONSUMER_TEXT(x)
+static_assert(std::string_view(AMPPI_VERSION) ==
+                  CONSUMER_NUMBER_TEXT(AMPPI_VERSION_MAJOR) "." CONSUMER_NUMBER_TEXT(
+                      AMPPI_VERSION_MINOR) "." CONSUMER_NUMBER_TEXT(AMPPI_VERSION_PATCH),
+              "AMPPI_VERSION must be MAJOR.MINOR.PATCH of the three number macros");
+static_assert(std::string_view(AMPPI_VERSION) == AMPPI_CONSUMER_EXPECTED_VERSION,
+              "amppi/version.hpp differs from project(amppi VERSION ...) in CMakeLists.txt");
 
 #ifdef AMPPI_CONSUMER_WITH_BULLET
 #include <btBulletDynamicsCommon.h>
@@ -29,6 +41,7 @@ struct ReachOne {
 };
 
 int main() {
+  std::printf("amppi %s\n", AMPPI_VERSION);
   amppi::SolverConfig cfg;
   cfg.rollouts = 200;
   cfg.steps = 40;
