@@ -49,6 +49,7 @@ endif()
 # ---- install and export ----
 install(TARGETS ${amppi_export_targets} EXPORT amppiTargets)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})  # share/doc/amppi
 install(EXPORT amppiTargets NAMESPACE amppi:: DESTINATION ${CMAKE_INSTALL_DATADIR}/cmake/amppi)
 if(TARGET amppi_bullet)
   set(AMPPI_HAS_BULLET TRUE)

@@ -1,11 +1,18 @@
 # Packaging tests: amppi installed into a temporary prefix and found with find_package (core and
-# the bullet component), and amppi taken by add_subdirectory. Each builds and runs a consumer.
+# the bullet component), and amppi taken by add_subdirectory. Each builds and runs a consumer,
+# which also checks amppi/version.hpp against the version CMake has; the install holds LICENSE.
 set(prefix ${CMAKE_CURRENT_BINARY_DIR}/install)
 set(consumer ${CMAKE_CURRENT_SOURCE_DIR}/consumer)
 
 add_test(NAME package_install
   COMMAND ${CMAKE_COMMAND} --install ${PROJECT_BINARY_DIR} --prefix ${prefix})
 set_tests_properties(package_install PROPERTIES FIXTURES_SETUP amppi_installed)
+
+# The license travels with the package (share/doc/amppi/LICENSE), unchanged.
+add_test(NAME package_installs_license
+  COMMAND ${CMAKE_COMMAND} -E compare_files ${PROJECT_SOURCE_DIR}/LICENSE
+          ${prefix}/${CMAKE_INSTALL_DOCDIR}/LICENSE)
+set_tests_properties(package_installs_license PROPERTIES FIXTURES_REQUIRED amppi_installed)
 
 add_test(NAME package_find_package
   COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test ${consumer}
