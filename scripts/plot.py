@@ -4,13 +4,15 @@
 usage: plot.py RESULTS_DIR
 
 For each run found in RESULTS_DIR (door, valve, valve_disturbance) it reads NAME.csv (one row
-per logged controller period), NAME_plans.csv (one row per plan) and NAME_meta.json (geometry)
-and writes:
+per logged controller period), NAME_plans.csv (one row per plan) and NAME_meta.json (geometry;
+"clock" and "latency_model" name the run's clock and latency model, "unknown" on the timing
+figure when they are absent) and writes:
   door_path.png          top-down path of the AM and the door (Fig. 5)
   door_costs.png         cost terms and door angle tracking (Fig. 6)
   valve_angle.png        valve angle tracking with alternating references (Fig. 7)
   valve_disturbance.png  continuous rotation with disturbances (Fig. 8)
-  NAME_timing.png        optimization times and times between releases (Fig. 9)
+  NAME_timing.png        optimization times, applied latencies and times between releases,
+                         hook contact shaded, clock and latency model named (Fig. 9)
 """
 import csv
 import json
@@ -138,23 +140,57 @@ def plot_angle(log, out, title, disturbance):
     plt.close(fig)
 
 
-def plot_timing(plans, out, title):
-    fig, ax = plt.subplots(figsize=(8, 3.8))
+def clock_description(meta):
+    """Which clock and latency model made the run, from NAME_meta.json ("unknown" if absent)."""
+    clock = meta.get("clock") or "unknown"
+    latency = meta.get("latency_model") or "unknown"
+    text = "clock: %s, latency model: %s" % (clock, latency)
+    if clock == "simulated" and latency == "fixed":
+        text += (r" (a plan is ready its fixed latency after its start, whatever its"
+                 r" $\Delta t_{opt}$)")
+    return text
+
+
+def most_common(values, digits=6):
+    """The most frequent value, rounded to `digits` decimals (None when there are none)."""
+    counts = {}
+    for v in values:
+        counts[round(v, digits)] = counts.get(round(v, digits), 0) + 1
+    return max(counts, key=counts.get) if counts else None
+
+
+def plot_timing(plans, log, meta, out, title):
+    """Fig. 9: optimization times, the latency the runtime used and the times between releases,
+    with contact shaded and the clock and latency model named."""
+    fig, ax = plt.subplots(figsize=(8, 4.2))
     start = plans["start_time"]
-    ax.plot(start, plans["optimization_seconds"], ".", ms=3, label=r"$\Delta t_{opt}$")
+    if log and "hook_contact" in log:
+        shade(ax, spans(log["time"], [c > 0.5 for c in log["hook_contact"]]), "tab:green",
+              "hook in contact")
+    ax.plot(start, plans["optimization_seconds"], ".", ms=3, color="tab:blue",
+            label=r"$\Delta t_{opt}$: optimization time of each plan (measured)")
+    if "ready_time" in plans:
+        ax.plot(start, [r - s for s, r in zip(start, plans["ready_time"])], "_", ms=4,
+                color="tab:orange", label="latency the runtime applied (ready $-$ start)")
     released = sorted(r for r, o in zip(plans["release_time"], plans["outcome"])
                       if o == "released")
+    period = None
     if len(released) > 1:
-        ax.step(released[1:], [b - a for a, b in zip(released, released[1:])], where="post",
-                label=r"$\Delta t_r$")
+        between = [b - a for a, b in zip(released, released[1:])]
+        ax.step(released[1:], between, where="post", color="tab:purple",
+                label=r"$\Delta t_r$: time between releases")
+        period = most_common(between)
     late = [s for s, o in zip(start, plans["outcome"]) if o == "late"]
     if late:
-        ax.plot(late, [0.0] * len(late), "rx", label="late (dropped)")
-    ax.axhline(0.1, color="gray", ls=":", lw=1)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("[s]")
-    ax.legend(fontsize=8)
-    ax.set_title(title)
+        ax.plot(late, [0.0] * len(late), "rx", label="late plan (dropped), at its start")
+    if period:
+        ax.axhline(period, color="gray", ls=":", lw=1,
+                   label="release period, %.3g s" % period)
+    ax.set_xlabel("time [s] (plans at their start, releases at their release)")
+    ax.set_ylabel("duration [s]")
+    ax.set_ylim(bottom=-0.02)
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title(title + "\n" + clock_description(meta), fontsize=9)
     fig.tight_layout()
     fig.savefig(out, dpi=130)
     plt.close(fig)
@@ -191,7 +227,7 @@ def main():
                        "Valve: continuous rotation with disturbances (Fig. 8)", True)
             made.append("valve_disturbance.png")
         if plans:
-            plot_timing(plans, os.path.join(d, name + "_timing.png"),
+            plot_timing(plans, log, meta, os.path.join(d, name + "_timing.png"),
                         name + ": optimization and release times (Fig. 9)")
             made.append(name + "_timing.png")
     print("plot.py: wrote " + (", ".join(made) if made else "nothing (no logs found)") +
