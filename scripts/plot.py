@@ -162,7 +162,7 @@ def most_common(values, digits=6):
 def plot_timing(plans, log, meta, out, title):
     """Fig. 9: optimization times, the latency the runtime used and the times between releases,
     with contact shaded and the clock and latency model named."""
-    fig, ax = plt.subplots(figsize=(8, 4.2))
+    fig, ax = plt.subplots(figsize=(8, 4.7))
     start = plans["start_time"]
     if log and "hook_contact" in log:
         shade(ax, spans(log["time"], [c > 0.5 for c in log["hook_contact"]]), "tab:green",
@@ -189,7 +189,9 @@ def plot_timing(plans, log, meta, out, title):
     ax.set_xlabel("time [s] (plans at their start, releases at their release)")
     ax.set_ylabel("duration [s]")
     ax.set_ylim(bottom=-0.02)
-    ax.legend(fontsize=7, loc="upper right")
+    # Below the axes, where it hides no point.
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2,
+              frameon=False)
     ax.set_title(title + "\n" + clock_description(meta), fontsize=9)
     fig.tight_layout()
     fig.savefig(out, dpi=130)
