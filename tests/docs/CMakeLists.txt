@@ -77,8 +77,8 @@ if(TARGET amppi_docs AND AMPPI_DOCS_WARNINGS_AS_ERRORS)
 endif()
 
 # What the pages quote from the repository exists: file paths (README.md, docs/*.md, and the
-# headers' comments), the configuration keys of docs/tuning.md (read by some example) and
-# tuning.md's row for every SolverConfig field. The script reads everything when it runs, so
+# headers' comments), the configuration keys of docs/tuning.md (read by some example),
+# tuning.md's row for every SolverConfig field, and no source line numbers. The script reads everything when it runs, so
 # the test follows later edits of the pages and the sources without a re-configure.
 find_package(Python3 COMPONENTS Interpreter QUIET)
 if(Python3_Interpreter_FOUND)

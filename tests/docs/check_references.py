@@ -26,6 +26,9 @@ It reads the pages at test time, so it stays right as the pages and the sources 
 3. Solver settings. docs/tuning.md says it lists every field of amppi::SolverConfig: each data
    member declared in include/amppi/core/config.hpp must open a row of its table (`field`).
 
+4. Line numbers. No page quotes a line of a source file (`solver.hpp:97`, as in a compiler's
+   message): they move with every edit. Write `LINE` or leave the number out.
+
 Exit status 0 when everything is found; otherwise 1, with one line per miss (page:line).
 """
 import os
@@ -50,6 +53,7 @@ LINK = re.compile(r"\]\(([^)\s]+)\)")
 KEY = re.compile(r"(?<![\w./:-])([a-z][a-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)+)(?![\w(./:])")
 KEY_READ = re.compile(
     r"\b(?:get\s*<[^;(]*?>|get_choice|get_vector3|get_numbers)\s*\(\s*\"([^\"]+)\"")
+SOURCE_LINE = re.compile(r"[\w/.-]+\.(?:hpp|cpp|h|py|sh|cmake):\d+")
 PATH_IN_COMMENT = re.compile(r"(?<![\w/.<>{}$-])((?:%s)/[\w./-]*\.(?:%s))\b")
 
 
@@ -129,7 +133,11 @@ class Checker:
 
     def check_page(self, page):
         with open(os.path.join(self.root, page), encoding="utf-8") as f:
-            lines = strip_fenced_blocks(f.read())
+            text = f.read()
+        for number, line in enumerate(text.split("\n"), 1):
+            for quoted in SOURCE_LINE.findall(line):
+                self.miss(f"{page}:{number}", f"{quoted} quotes a line number, which moves")
+        lines = strip_fenced_blocks(text)
         folder = os.path.dirname(page)
         for number, span in code_spans(lines):
             if self.looks_like_path(span) and not self.path_found(span, folder):
