@@ -4,12 +4,14 @@
 // page after the three.js bundle (global THREE); see docs/viewer.md.
 //
 // URL fragment (or query): t=<s> starts at that time; snapshot=1 poses the page for a
-// screenshot (fixed camera, no controls, a caption; hud=0 drops the caption); speed=<x>;
+// screenshot (fixed camera, no controls, a caption; hud=0 drops the caption; size=W,H draws
+// W x H CSS px whatever the window, so that a screenshot and the report agree); speed=<x>;
 // play=1 starts playing.
 (function () {
   'use strict';
   const report = window.amppiReport;
   const fail = window.amppiFail;
+  const started = performance.now();  // navigation start to here: loading and parsing
 
   // ---- the data ----
   let data;
@@ -102,6 +104,17 @@
     return;
   }
   if (snapshot) document.body.classList.add('snapshot');
+  // The drawing's size: the window's, or size=W,H.
+  let width = window.innerWidth;
+  let height = window.innerHeight;
+  if (params.has('size')) {
+    const wh = params.get('size').split(',').map(Number);
+    if (wh.length !== 2 || !wh.every((v) => v >= 16 && v <= 8192)) {
+      fail('the URL\'s size=' + params.get('size') + ' is not W,H in pixels');
+      return;
+    }
+    [width, height] = wh;
+  }
   if (params.get('hud') === '0') document.body.classList.add('nohud');
 
   let dirty = true;  // the scene needs rendering
@@ -116,15 +129,15 @@
   }
   const view = document.getElementById('view');
   renderer.setPixelRatio(window.devicePixelRatio || 1);
-  renderer.setSize(window.innerWidth, window.innerHeight);
+  renderer.setSize(width, height);
   renderer.shadowMap.enabled = true;
-  renderer.shadowMap.type = THREE.PCFSoftShadowMap;
+  renderer.shadowMap.type = THREE.PCFShadowMap;
   view.appendChild(renderer.domElement);
 
   const scene = new THREE.Scene();
   scene.background = new THREE.Color(0xe8ecf0);
   scene.fog = new THREE.Fog(0xe8ecf0, 6, 25);
-  const camera = new THREE.PerspectiveCamera(40, window.innerWidth / window.innerHeight,
+  const camera = new THREE.PerspectiveCamera(40, width / height,
                                              0.02, 200);
   camera.up.set(0, 0, 1);
 
@@ -482,9 +495,12 @@
     }
   });
   window.addEventListener('resize', () => {
-    camera.aspect = window.innerWidth / window.innerHeight;
+    if (params.has('size')) return;
+    width = window.innerWidth;
+    height = window.innerHeight;
+    camera.aspect = width / height;
     camera.updateProjectionMatrix();
-    renderer.setSize(window.innerWidth, window.innerHeight);
+    renderer.setSize(width, height);
     dirty = true;
   });
 
@@ -500,8 +516,8 @@
     for (const sx of [-0.5, 0.5]) for (const sy of [-0.5, 0.5]) for (const sz of [-0.5, 0.5]) {
       const q = v3(sx * p.width, sy * p.height, sz * p.depth)
         .applyMatrix4(panelMesh.matrixWorld).project(camera);
-      const x = (q.x + 1) / 2 * window.innerWidth;
-      const y = (1 - q.y) / 2 * window.innerHeight;
+      const x = (q.x + 1) / 2 * width;
+      const y = (1 - q.y) / 2 * height;
       xmin = Math.min(xmin, x); xmax = Math.max(xmax, x);
       ymin = Math.min(ymin, y); ymax = Math.max(ymax, y);
     }
@@ -531,13 +547,15 @@
   // The first frame synchronously, so that the page is posed before the load event.
   camera.updateProjectionMatrix();
   report.panel_rect = panelRect();
+  const built = performance.now();
   frame(performance.now());
+  // Milliseconds from navigation start: the page parsed, the scene built, the first frame drawn.
+  report.timing_ms = [started, built, performance.now()].map(Math.round);
   report.status = report.errors.length > 0 ? 'error' : 'ready';
   report.rows = n;
   report.object = g.object;
   report.three = THREE.REVISION;
-  report.window = [window.innerWidth, window.innerHeight];
-  report.load_ms = Math.round(performance.now());
+  report.size = [width, height];
   el('amppi-report').textContent = JSON.stringify(report);
   document.body.setAttribute('data-status', report.status);
 })();

@@ -17,7 +17,7 @@ export {
   Mesh,
   MeshBasicMaterial,
   MeshPhongMaterial,
-  PCFSoftShadowMap,
+  PCFShadowMap,
   PerspectiveCamera,
   PlaneGeometry,
   REVISION,
