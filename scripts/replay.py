@@ -3,12 +3,15 @@
 
     python3 scripts/replay.py LOG.csv [-o OUT.html]
     python3 scripts/replay.py LOG.csv --snapshots 2,6.5,12,20 --snapshot-dir DIR
+    python3 scripts/replay.py LOG.csv --snapshots auto --snapshot-dir DIR
 
 Reads the run's CSV log and its LOG_meta.json (the geometry the run used) and writes one
 self-contained HTML page (default: LOG.html next to the log) that opens from disk with no
 server and no network: the log as JSON, three.js (viewer/dist/three-bundle.js, built from the
 npm package in viewer/) and the viewer (viewer/src/app.js) are all inlined. With --snapshots,
-headless Chromium renders the page at those times from a fixed camera (DIR/STEM_<t>s.png).
+headless Chromium renders the page at those times from a fixed camera (DIR/STEM_<t>s.png);
+--snapshots auto picks the paper's Fig. 4 instants from the log's modes and object angle
+(DIR/STEM_approach.png, _insertion, _pull, _retreat).
 
 A log with missing or malformed columns still gives a page, which shows what is wrong, and the
 command exits 2 naming the column. Python 3 standard library only. See docs/viewer.md.
@@ -18,7 +21,10 @@ import argparse
 import csv
 import json
 import math
+import html
 import os
+import pathlib
+import re
 import shutil
 import subprocess
 import sys
@@ -230,7 +236,7 @@ def three_bundle():
 
 
 def write_page(log, out):
-    """Writes the page; returns the list of problems (empty when the log is good)."""
+    """Writes the page; returns (problems, columns, modes), no problems when the log is good."""
     source = os.path.basename(log)
     errors = []
     geometry, note = None, ""
@@ -263,16 +269,39 @@ def write_page(log, out):
     for name, text in (("three-bundle.js", bundle), ("app.js", app)):
         if "</script" in text.lower():
             raise LogError("viewer/%s contains </script and cannot be inlined" % name)
-    html = template.replace("@TITLE@", source.replace("&", "&amp;").replace("<", "&lt;"))
-    pieces = html.split("@DATA@")
-    html = pieces[0] + data + pieces[1]
-    pieces = html.split("@THREE@")
-    html = pieces[0] + bundle + pieces[1]
-    pieces = html.split("@APP@")
-    html = pieces[0] + app + pieces[1]
+    page = template.replace("@TITLE@", source.replace("&", "&amp;").replace("<", "&lt;"))
+    pieces = page.split("@DATA@")
+    page = pieces[0] + data + pieces[1]
+    pieces = page.split("@THREE@")
+    page = pieces[0] + bundle + pieces[1]
+    pieces = page.split("@APP@")
+    page = pieces[0] + app + pieces[1]
     with open(out, "w", encoding="utf-8") as f:
-        f.write(html)
-    return errors
+        f.write(page)
+    return errors, columns, modes
+
+
+def fig4_times(columns, modes):
+    """The paper's Fig. 4 instants: [(name, t)] for the approach (its middle), the insertion
+    (the first interaction period), the pull (the object halfway to its largest angle in the
+    interaction) and the retreat (the log's end); phases the log lacks are left out."""
+    time, angle = columns["time"], columns["object_angle"]
+    rows = {m: [i for i, mode in enumerate(modes) if mode == m] for m in MODES}
+    out = []
+    if rows["approach"]:
+        a = rows["approach"]
+        out.append(("approach", 0.5 * (time[a[0]] + time[a[-1]])))
+    inter = rows["interaction"]
+    if inter:
+        out.append(("insertion", time[inter[0]]))
+        start = angle[inter[0]]
+        peak = max(inter, key=lambda i: abs(angle[i] - start))
+        half = next(i for i in inter if abs(angle[i] - start) >= 0.5 * abs(angle[peak] - start))
+        out.append(("pull", time[half] if half != inter[0] else
+                    0.5 * (time[inter[0]] + time[inter[-1]])))
+    if rows["retreat"]:
+        out.append(("retreat", time[rows["retreat"][-1]]))
+    return out
 
 
 def chromium_command(url, width, height, extra, budget_ms=4000):
@@ -297,10 +326,21 @@ def run_chromium(url, width, height, extra, budget_ms=4000, timeout=120):
 
 
 def page_url(page, **fragment):
-    url = "file://" + os.path.abspath(page)
+    url = pathlib.Path(os.path.abspath(page)).as_uri()
     if fragment:
         url += "#" + "&".join("%s=%s" % kv for kv in fragment.items())
     return url
+
+
+def page_report(page, width=1200, height=800, **fragment):
+    """The page's own report (status, errors, console errors) after loading in Chromium."""
+    result = run_chromium(page_url(page, **fragment), width, height, ["--dump-dom"])
+    match = re.search(r'<pre id="amppi-report"[^>]*>(.*?)</pre>', result.stdout, re.S)
+    try:
+        return json.loads(html.unescape(match.group(1)))
+    except (AttributeError, ValueError):
+        raise LogError("chromium could not load %s (exit %d):\n%s" %
+                       (page, result.returncode, result.stderr[-2000:])) from None
 
 
 def snapshot(page, t, png, width=1200, height=800, hud=True):
@@ -323,7 +363,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("log", help="the run's CSV log (its LOG_meta.json beside it)")
     parser.add_argument("-o", "--output", help="the page (default: LOG.html beside the log)")
-    parser.add_argument("--snapshots", help="times [s], comma-separated, to render as PNG")
+    parser.add_argument("--snapshots",
+                        help="times [s], comma-separated, to render as PNG, or auto (Fig. 4)")
     parser.add_argument("--snapshot-dir", help="folder for the PNGs (default: the page's)")
     parser.add_argument("--window-size", default="1200,800", help="snapshot size W,H [px]")
     parser.add_argument("--no-caption", action="store_true", help="snapshots without caption")
@@ -333,7 +374,7 @@ def main(argv=None):
     out = args.output or ((log[:-4] if log.endswith(".csv") else log) + ".html")
     try:
         times = []
-        if args.snapshots:
+        if args.snapshots and args.snapshots != "auto":
             try:
                 times = [float(t) for t in args.snapshots.split(",") if t.strip()]
             except ValueError:
@@ -343,7 +384,7 @@ def main(argv=None):
             width, height = (int(v) for v in args.window_size.split(","))
         except ValueError:
             raise LogError("--window-size: not W,H: " + args.window_size) from None
-        errors = write_page(log, out)
+        errors, columns, modes = write_page(log, out)
         size = os.path.getsize(out)
         if errors:
             for e in errors:
@@ -352,14 +393,26 @@ def main(argv=None):
                   file=sys.stderr)
             return 2
         print("replay.py: wrote %s (%.0f kB)" % (out, size / 1e3))
-        if times:
+        stem = os.path.splitext(os.path.basename(log))[0]
+        shots = [("%.2fs" % t, t) for t in times]
+        if args.snapshots == "auto":
+            shots = fig4_times(columns, modes)
+        if shots:
+            if shutil.which("chromium") is None and not os.path.exists("/usr/bin/chromium"):
+                raise LogError("chromium is not installed: run scripts/install_deps.sh")
+            # The page must come up in this browser (WebGL and all) before its pictures count.
+            report = page_report(out, width, height, t="%g" % shots[0][1], snapshot="1",
+                                 size="%d,%d" % (width, height))
+            problems = report.get("errors", []) + report.get("console_errors", [])
+            if report.get("status") != "ready" or problems:
+                raise LogError("the page does not render in headless chromium: " +
+                               "; ".join(problems or [str(report.get("status"))]))
             folder = args.snapshot_dir or os.path.dirname(os.path.abspath(out))
             os.makedirs(folder, exist_ok=True)
-            stem = os.path.splitext(os.path.basename(log))[0]
-            for t in times:
-                png = os.path.join(folder, "%s_%.2fs.png" % (stem, t))
+            for name, t in shots:
+                png = os.path.join(folder, "%s_%s.png" % (stem, name))
                 snapshot(out, t, png, width, height, hud=not args.no_caption)
-                print("replay.py: wrote " + png)
+                print("replay.py: wrote %s (t = %.2f s)" % (png, t))
     except LogError as e:
         print("replay.py: error: " + str(e), file=sys.stderr)
         return 2

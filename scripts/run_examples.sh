@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The README's main command: installs what is missing, builds the examples, runs the door and
-# valve experiments and renders their plots. Logs and PNGs land in results/ (or $1).
+# valve experiments and renders their plots and replay pages. Logs, pages and PNGs land in
+# results/ (or $1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
@@ -22,4 +23,11 @@ done
 if [ -f scripts/plot.py ]; then
   /usr/bin/python3 scripts/plot.py "$out" || status=1
 fi
+# The 3-D replay page of each interaction run, and its Fig. 4 snapshots (docs/viewer.md).
+for example in door valve valve_disturbance; do
+  if [ -f "$out/$example.csv" ]; then
+    /usr/bin/python3 scripts/replay.py "$out/$example.csv" --snapshots auto \
+      --snapshot-dir "$out/snapshots" || status=1
+  fi
+done
 exit $status

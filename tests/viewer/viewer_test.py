@@ -196,16 +196,19 @@ def _spread(png):
 
 
 def case_snapshot(work):
-    """replay.py --snapshots renders PNGs at the four phases that are not blank."""
+    """replay.py --snapshots auto renders the four Fig. 4 phases, and --snapshots T a chosen
+    time, as PNGs that are not blank."""
     log = os.path.join(work, "door.csv")
     times = synth.write(log, synth.door_meta())
     folder = os.path.join(work, "snapshots")
-    result = replay_page(log, None, "--snapshots", ",".join("%g" % t for t in times),
-                         "--snapshot-dir", folder, "--window-size", "%d,%d" % SIZE)
-    check(result.returncode == 0, "replay.py --snapshots exited %d:\n%s" %
-          (result.returncode, result.stderr))
-    for t in times:
-        path = os.path.join(folder, "door_%.2fs.png" % t)
+    for which in ("auto", "%g" % times[2]):
+        result = replay_page(log, None, "--snapshots", which, "--snapshot-dir", folder,
+                             "--window-size", "%d,%d" % SIZE)
+        check(result.returncode == 0, "replay.py --snapshots %s exited %d:\n%s" %
+              (which, result.returncode, result.stderr))
+    names = ["approach", "insertion", "pull", "retreat", "%.2fs" % times[2]]
+    for name in names:
+        path = os.path.join(folder, "door_%s.png" % name)
         check(os.path.exists(path), "no snapshot " + path)
         png = read_png(path)
         check(png[:2] == SIZE, "%s is %dx%d, not %dx%d" % ((path,) + png[:2] + SIZE))

@@ -324,8 +324,8 @@
         .addScaledVector(yo, 0.3 + 0.3 * am.rod_length).add(v3(0, 0, g.handle.height));
       // From above, in front of the handle side and off to the free edge's side, so that the
       // AM in front of the handle does not hide the hook.
-      const dir = yo.clone().addScaledVector(xo, side * 0.8).add(v3(0, 0, 1.0)).normalize();
-      const dist = 1.0 + 1.5 * (am.rod_length + am.body_radius) + 1.5 * g.width;
+      const dir = yo.clone().addScaledVector(xo, side * 1.5).add(v3(0, 0, 1.1)).normalize();
+      const dist = 0.6 + 1.4 * (am.rod_length + am.body_radius) + 1.2 * g.width;
       return { target, position: target.clone().addScaledVector(dir, dist) };
     }
     const centre = v3(g.centre[0], g.centre[1], g.centre[2]);
@@ -484,14 +484,30 @@
     dirty = true;
   };
   setPlaying(playing);
-  playButton.addEventListener('click', () => setPlaying(!playing));
+  playButton.addEventListener('click', () => {
+    setPlaying(!playing);
+    playButton.blur();  // so that space goes on working through the window's handler
+  });
   speedSelect.addEventListener('change', () => { speed = Number(speedSelect.value); });
   slider.addEventListener('input', () => { time = Number(slider.value); dirty = true; });
   el('ghost').addEventListener('change', () => { dirty = true; });
+  el('home').addEventListener('click', () => {
+    camera.position.copy(home.position);
+    controls.target.copy(home.target);
+    controls.update();
+    dirty = true;
+  });
   window.addEventListener('keydown', (e) => {
-    if (e.code === 'Space' && e.target.tagName !== 'SELECT') {
+    // Keys the focused control handles itself (space on a button, arrows on the slider).
+    if (['SELECT', 'INPUT', 'BUTTON'].includes(e.target.tagName)) return;
+    if (e.code === 'Space') {
       e.preventDefault();
       setPlaying(!playing);
+    } else if (e.code === 'ArrowLeft' || e.code === 'ArrowRight') {
+      // One logged row back or on.
+      const i = rowAt(time) + (e.code === 'ArrowLeft' ? -1 : 1);
+      time = col.time[Math.min(Math.max(i, 0), n - 1)];
+      dirty = true;
     }
   });
   window.addEventListener('resize', () => {
