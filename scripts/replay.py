@@ -349,7 +349,8 @@ def snapshot(page, t, png, width=1200, height=800, hud=True):
         raise LogError("chromium is not installed: run scripts/install_deps.sh")
     if os.path.exists(png):
         os.remove(png)
-    fragment = {"t": "%g" % t, "snapshot": "1", "size": "%d,%d" % (width, height)}
+    fragment = {"t": "%.10g" % t,  # the log's precision: t picks its row exactly
+                "snapshot": "1", "size": "%d,%d" % (width, height)}
     if not hud:
         fragment["hud"] = "0"
     result = run_chromium(page_url(page, **fragment), width, height,

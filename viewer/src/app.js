@@ -322,9 +322,10 @@
       // Between the panel and where the AM works in front of it, at the handle's height.
       const target = hinge.clone().addScaledVector(xo, side * 0.45 * g.width)
         .addScaledVector(yo, 0.3 + 0.3 * am.rod_length).add(v3(0, 0, g.handle.height));
-      // From above, in front of the handle side and off to the free edge's side, so that the
-      // AM in front of the handle does not hide the hook.
-      const dir = yo.clone().addScaledVector(xo, side * 1.5).add(v3(0, 0, 1.1)).normalize();
+      // In front of the handle side, off to the hinge's side, so that the panel shows its
+      // handle side at every angle from 0 to 90 deg (it never turns edge-on), and from 54 deg
+      // above, so that the AM does not hide the hook and the bar.
+      const dir = yo.clone().addScaledVector(xo, -side * 0.6).add(v3(0, 0, 1.6)).normalize();
       const dist = 0.6 + 1.4 * (am.rod_length + am.body_radius) + 1.2 * g.width;
       return { target, position: target.clone().addScaledVector(dir, dist) };
     }
