@@ -311,9 +311,10 @@ def chromium_command(url, width, height, extra, budget_ms=4000):
                "--disable-extensions", "--disable-background-networking",
                "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                "--window-size=%d,%d" % (width, height),
-               "--virtual-time-budget=%d" % budget_ms]
-    if hasattr(os, "geteuid") and os.geteuid() == 0:
-        command.append("--no-sandbox")  # Chromium refuses to run as root with its sandbox
+               "--virtual-time-budget=%d" % budget_ms,
+               # Chromium refuses its sandbox as root, and containers often lack the user
+               # namespaces it needs; it only ever opens our own page here, offline.
+               "--no-sandbox"]
     return command + list(extra) + [url]
 
 
