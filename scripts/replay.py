@@ -37,7 +37,7 @@ APP = os.path.join(VIEWER, "src", "app.js")
 BUNDLE = os.path.join(VIEWER, "dist", "three-bundle.js")
 BUNDLE_SOURCES = [os.path.join(VIEWER, "src", "vendor.js"), os.path.join(VIEWER, "package.json")]
 
-MODES = ("approach", "interaction", "retreat")
+MODES = ("approach", "interaction", "retreat", "done")  # runtime::to_string(Mode)
 REQUIRED = ("time", "mode", "x", "y", "z", "roll", "pitch", "yaw", "object_angle", "hook_force")
 # Columns that come as a whole or not at all.
 GROUPS = {
@@ -284,7 +284,7 @@ def write_page(log, out):
 def fig4_times(columns, modes):
     """The paper's Fig. 4 instants: [(name, t)] for the approach (its middle), the insertion
     (the first interaction period), the pull (the object halfway to its largest angle in the
-    interaction) and the retreat (the log's end); phases the log lacks are left out."""
+    interaction) and the retreat (its middle); phases the log lacks are left out."""
     time, angle = columns["time"], columns["object_angle"]
     rows = {m: [i for i, mode in enumerate(modes) if mode == m] for m in MODES}
     out = []
@@ -300,7 +300,8 @@ def fig4_times(columns, modes):
         out.append(("pull", time[half] if half != inter[0] else
                     0.5 * (time[inter[0]] + time[inter[-1]])))
     if rows["retreat"]:
-        out.append(("retreat", time[rows["retreat"][-1]]))
+        r = rows["retreat"]
+        out.append(("retreat", 0.5 * (time[r[0]] + time[r[-1]])))
     return out
 
 

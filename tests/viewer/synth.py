@@ -89,6 +89,8 @@ def write(path, meta, rows=40, duration=8.0, final_angle=math.pi / 2, vectors=Tr
         body = (tip[0] - rod[0], tip[1] - rod[1], tip[2] - rod[2])
         roll = 0.05 * math.sin(2.0 * t)
         mode = "approach" if t < t_in else "interaction" if t <= t_out else "retreat"
+        if k == rows - 1:
+            mode = "done"  # the runtime logs its last period so
         contact = mode == "interaction"
         force = 4.0 * math.sin(math.pi * min(max(u, 0.0), 1.0)) if contact else 0.0
         pull = _rot_z(yaw, (-1.0, 0.0, 0.0))

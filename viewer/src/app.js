@@ -56,7 +56,7 @@
     }
     if (n === 0 && out.length === 0) out.push('the log has no rows');
     if (!Array.isArray(d.mode) || d.mode.length !== n) {
-      out.push('the log has no column "mode" (one of approach, interaction, retreat per row)');
+      out.push('the log has no column "mode" (approach, interaction, retreat or done per row)');
     }
     const g = d.geometry;
     if (!g || (g.object !== 'door' && g.object !== 'valve')) {
@@ -327,7 +327,7 @@
       // above, so that the AM does not hide the hook and the bar.
       const dir = yo.clone().addScaledVector(xo, -side * 0.6).add(v3(0, 0, 1.6)).normalize();
       const dist = 0.6 + 1.4 * (am.rod_length + am.body_radius) + 1.2 * g.width;
-      return { target, position: target.clone().addScaledVector(dir, dist) };
+      return fit(target, dir, dist);
     }
     const centre = v3(g.centre[0], g.centre[1], g.centre[2]);
     // From above, from the side of the line from the valve to the AM's start and a little
@@ -340,7 +340,39 @@
     const target = centre.clone().addScaledVector(u, 0.45 * am.rod_length);
     const dir = side.clone().addScaledVector(u, -0.35).add(v3(0, 0, 1.1)).normalize();
     const dist = 0.8 + 1.5 * (am.rod_length + am.body_radius) + 2 * g.radius;
-    return { target, position: target.clone().addScaledVector(dir, dist) };
+    return fit(target, dir, dist);
+  }
+  /** Along `dir`, at `dist` or farther back (up to 12 m), aimed at `target` moved halfway to
+   *  the middle of the run's extent, so that the AM (its platform's rim and its hook tip,
+   *  every few rows) and the object stay in view. */
+  function fit(target, dir, dist) {
+    const points = [];
+    const step = Math.max(1, Math.floor(n / 400));
+    const r = am.body_radius;
+    const h = 0.5 * am.body_height;
+    for (let i = 0; i < n; i += step) {
+      for (const [dx, dy] of [[r, 0], [-r, 0], [0, r], [0, -r]]) {
+        points.push(v3(col.x[i] + dx, col.y[i] + dy, col.z[i] + h));
+        points.push(v3(col.x[i] + dx, col.y[i] + dy, col.z[i] - h));
+      }
+      if (hasEE) points.push(v3(col.ee_x[i], col.ee_y[i], col.ee_z[i]));
+    }
+    points.push(target.clone());
+    const lo = points[0].clone();
+    const hi = points[0].clone();
+    for (const p of points) { lo.min(p); hi.max(p); }
+    const aim = target.clone().lerp(lo.clone().add(hi).multiplyScalar(0.5), 0.5);
+    const right = new THREE.Vector3().crossVectors(dir, v3(0, 0, 1)).normalize();
+    const up = new THREE.Vector3().crossVectors(right, dir).normalize();
+    const ty = 0.9 * Math.tan(camera.fov * Math.PI / 360);
+    const tx = ty * camera.aspect;
+    for (const p of points) {
+      const q = p.clone().sub(aim);
+      const along = q.dot(dir);
+      dist = Math.max(dist, along + Math.abs(q.dot(right)) / tx, along + Math.abs(q.dot(up)) / ty);
+    }
+    dist = Math.min(dist, 12);
+    return { target: aim, position: aim.clone().addScaledVector(dir, dist) };
   }
   const home = fixedView();
   camera.position.copy(home.position);
@@ -365,7 +397,7 @@
   // ---- the heads-up display ----
   const el = (id) => document.getElementById(id);
   const modeAt = (i) => data.mode[i];
-  const deg = (r) => (r * 180 / Math.PI).toFixed(1) + '\u00b0';
+  const deg = (r) => fmt(r * 180 / Math.PI, 1) + '\u00b0';
   el('title').textContent = (g.object === 'door' ? 'door' : 'valve') + ' \u2014 ' +
                             (data.source || 'log');
   el('geometry-note').textContent = data.geometry_note || '';
@@ -398,7 +430,11 @@
     line.appendChild(document.createTextNode(text));
     el('legend').appendChild(line);
   }
-  const fmt = (v, digits) => (typeof v === 'number' && isFinite(v)) ? v.toFixed(digits) : '\u2014';
+  const fmt = (v, digits) => {
+    if (typeof v !== 'number' || !isFinite(v)) return '\u2014';
+    const text = v.toFixed(digits);
+    return /^-0\.?0*$/.test(text) ? text.slice(1) : text;  // no "-0.0"
+  };
   const fmtCost = (v) => {
     if (typeof v !== 'number' || !isFinite(v)) return '\u2014';
     const a = Math.abs(v);
