@@ -131,7 +131,8 @@ def resolve_geometry(meta, meta_name):
     geometry["am"] = take(am, AM_DEFAULTS, "am.")
     geometry["object"] = obj
     if defaulted:
-        note = "geometry: defaults (old log) for " + ", ".join(defaulted)
+        note = "geometry: defaults (old log)"
+        geometry["defaulted"] = defaulted  # the page lists them in the note's tooltip
     else:
         note = "geometry: from " + os.path.basename(meta_name)
     return geometry, note, errors

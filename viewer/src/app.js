@@ -401,6 +401,9 @@
   el('title').textContent = (g.object === 'door' ? 'door' : 'valve') + ' \u2014 ' +
                             (data.source || 'log');
   el('geometry-note').textContent = data.geometry_note || '';
+  if (Array.isArray(g.defaulted)) {
+    el('geometry-note').title = 'the paper\'s values for: ' + g.defaulted.join(', ');
+  }
   el('h-angle-label').textContent = g.object === 'door' ? 'door angle' : 'valve angle';
   const costRows = costNames.map((name) => {
     const tr = document.createElement('tr');
