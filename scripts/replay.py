@@ -346,7 +346,7 @@ def page_report(page, width=1200, height=800, **fragment):
                        (page, result.returncode, result.stderr[-2000:])) from None
 
 
-def snapshot(page, t, png, width=1200, height=800, hud=True):
+def snapshot(page, t, png, width=1200, height=800, hud=True, ghost=True):
     """Renders `page` at time t from the fixed camera into `png`; raises LogError."""
     if shutil.which("chromium") is None and not os.path.exists("/usr/bin/chromium"):
         raise LogError("chromium is not installed: run scripts/install_deps.sh")
@@ -356,6 +356,8 @@ def snapshot(page, t, png, width=1200, height=800, hud=True):
                 "snapshot": "1", "size": "%d,%d" % (width, height)}
     if not hud:
         fragment["hud"] = "0"
+    if not ghost:
+        fragment["ghost"] = "0"
     result = run_chromium(page_url(page, **fragment), width, height,
                           ["--screenshot=" + os.path.abspath(png)])
     if result.returncode != 0 or not os.path.exists(png):
@@ -372,6 +374,8 @@ def main(argv=None):
     parser.add_argument("--snapshot-dir", help="folder for the PNGs (default: the page's)")
     parser.add_argument("--window-size", default="1200,800", help="snapshot size W,H [px]")
     parser.add_argument("--no-caption", action="store_true", help="snapshots without caption")
+    parser.add_argument("--no-ghost", action="store_true",
+                        help="snapshots without the reference pose's ghost")
     args = parser.parse_args(argv)
 
     log = args.log
@@ -415,7 +419,8 @@ def main(argv=None):
             os.makedirs(folder, exist_ok=True)
             for name, t in shots:
                 png = os.path.join(folder, "%s_%s.png" % (stem, name))
-                snapshot(out, t, png, width, height, hud=not args.no_caption)
+                snapshot(out, t, png, width, height, hud=not args.no_caption,
+                         ghost=not args.no_ghost)
                 print("replay.py: wrote %s (t = %.2f s)" % (png, t))
     except LogError as e:
         print("replay.py: error: " + str(e), file=sys.stderr)

@@ -5,8 +5,8 @@
 //
 // URL fragment (or query): t=<s> starts at that time; snapshot=1 poses the page for a
 // screenshot (fixed camera, no controls, a caption; hud=0 drops the caption; size=W,H draws
-// W x H CSS px whatever the window, so that a screenshot and the report agree); speed=<x>;
-// play=1 starts playing.
+// W x H CSS px whatever the window, so that a screenshot and the report agree); ghost=0
+// hides the reference; speed=<x>; play=1 starts playing.
 (function () {
   'use strict';
   const report = window.amppiReport;
@@ -116,6 +116,7 @@
     [width, height] = wh;
   }
   if (params.get('hud') === '0') document.body.classList.add('nohud');
+  if (params.get('ghost') === '0') document.getElementById('ghost').checked = false;
 
   let dirty = true;  // the scene needs rendering
 
