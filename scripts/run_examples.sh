@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's main command: installs what is missing, builds the examples, runs the
-# free-flight, door, valve and valve-disturbance examples and renders their plots with
-# scripts/plot.py. Logs and PNGs land in results/ (or $1); it exits 1 if any of them failed.
+# free-flight, door, valve and valve-disturbance examples, renders their plots with
+# scripts/plot.py and the door and valve runs' 3-D replay pages and Fig. 4 snapshots with
+# scripts/replay.py. Logs, pages and PNGs land in results/ (or $1); it exits 1 if any failed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
@@ -23,4 +24,11 @@ done
 if [ -f scripts/plot.py ]; then
   /usr/bin/python3 scripts/plot.py "$out" || status=1
 fi
+# The 3-D replay page of each interaction run, and its Fig. 4 snapshots (docs/viewer.md).
+for example in door valve valve_disturbance; do
+  if [ -f "$out/$example.csv" ]; then
+    /usr/bin/python3 scripts/replay.py "$out/$example.csv" --snapshots auto \
+      --snapshot-dir "$out/snapshots" || status=1
+  fi
+done
 exit $status
