@@ -261,7 +261,6 @@ def summarize(out, data=None, min_success=None):
     lines = ["| family | example | scenes | passed | success | failed criteria (count) |",
              "|---|---|---|---|---|---|"]
     total = passed_total = 0
-    worst = 1.0
     for name, rs in families.items():
         passed = sum(int(r["passed"]) for r in rs)
         counts = {}
@@ -273,7 +272,6 @@ def summarize(out, data=None, min_success=None):
                      f"{100.0 * passed / len(rs):.0f} % | {why or '-'} |")
         total += len(rs)
         passed_total += passed
-        worst = min(worst, passed / len(rs))
     lines.append(f"| **all** | | {total} | {passed_total} | "
                  f"{100.0 * passed_total / total:.0f} % | |")
     text = "\n".join(lines)
@@ -281,8 +279,14 @@ def summarize(out, data=None, min_success=None):
         f.write(text + "\n")
     print(text)
     plot(out, families)
-    if min_success is not None and worst < min_success:
-        print(f"sweep: a family passed {100 * worst:.0f} % of its scenes, below the "
+    broken = [r["scene"] for r in rows if str(r["exit_code"]) not in ("0", "1")]
+    if broken:
+        # A crash, a configuration error or a time-out is never a task result.
+        print(f"sweep: {len(broken)} scene(s) ended without a verdict (see their .txt): "
+              f"{', '.join(broken)}", file=sys.stderr)
+        return 2
+    if min_success is not None and passed_total < min_success * total:
+        print(f"sweep: {passed_total} of {total} scenes passed, below the "
               f"{100 * min_success:.0f} % asked for", file=sys.stderr)
         return 1
     return 0
@@ -381,7 +385,7 @@ def main(argv):
                        help="scenes run at once (default: the cores)")
         p.add_argument("--timeout", type=float, default=1800.0, help="per scene [s]")
         p.add_argument("--min-success", type=float, default=None,
-                       help="exit 1 when a family's success rate is below this (0-1)")
+                       help="exit 1 when fewer than this share (0-1) of all scenes passed")
     p = sub.add_parser("summarize")
     p.add_argument("out", help="a sweep's --out folder (every shard's rows are merged)")
     p.add_argument("--min-success", type=float, default=None)

@@ -45,6 +45,8 @@ FILE_EXTENSIONS = ("hpp", "cpp", "h", "py", "sh", "md", "txt", "cmake", "in", "d
 # Files the examples and scripts write: quoted by bare name (`door_timing.png`) they are outputs.
 OUTPUT_EXTENSIONS = ("json", "csv", "png")
 GENERATED_FOLDERS = ("results", "build")
+# Folders that scripts/install_deps.sh fills (npm), not the repository.
+GENERATED_PREFIXES = ("viewer/node_modules", "viewer/dist")
 SOURCE_FOLDERS_WITH_COMMENTS = ("include", "examples")
 
 PATH_TOKEN = re.compile(r"^[A-Za-z0-9_.\-/]+$")
@@ -120,7 +122,7 @@ class Checker:
         return extension in FILE_EXTENSIONS
 
     def path_found(self, token, page_folder):
-        if token.split("/")[0] in GENERATED_FOLDERS:
+        if token.split("/")[0] in GENERATED_FOLDERS or token.startswith(GENERATED_PREFIXES):
             return True
         if "/" not in token:
             extension = token.rsplit(".", 1)[-1]

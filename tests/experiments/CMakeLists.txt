@@ -30,3 +30,14 @@ if(TARGET amppi_door)
       LABELS experiment PASS_REGULAR_EXPRESSION "door_path.png.*door_costs.png")
   endif()
 endif()
+
+# The scenario sweep's smoke run (docs/sweeps.md): one randomized scene of each family of
+# sweeps/families.json (seed 1), two at a time; every scene must reach a verdict and at least
+# 80 % must pass. About 10 min of CPU on 2 cores. The full sweep (20 per family) is the README's
+# command, not a test.
+if(TARGET amppi_door AND TARGET amppi_valve AND TARGET amppi_valve_disturbance AND SYSTEM_PYTHON3)
+  add_test(NAME sweep_smoke
+    COMMAND ${SYSTEM_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/sweep.py run --count 1 --seed 1
+            --jobs 2 --build ${CMAKE_BINARY_DIR} --out ${out}/sweep --min-success 0.8)
+  set_tests_properties(sweep_smoke PROPERTIES TIMEOUT 2400 LABELS "sweep" PROCESSORS 2)
+endif()
