@@ -150,8 +150,10 @@ struct DoorParams {
 /// its shapes are placed in O. DoorWorld::object() returns it, for the door's geometry in F_W.
 class DoorBody {
  public:
-  using Params = DoorParams;
+  using Params = DoorParams;  ///< Its parameters.
 
+  /// Builds the shapes, the body and the joint from `p`, with `contact_friction` against the
+  /// AM; the door closed, at rest. `p` must be valid (DoorParams::validate).
   DoorBody(const DoorParams& p, double contact_friction)
       : p_(p),
         panel_(btVector3(0.5 * p.width, 0.5 * p.thickness, 0.5 * p.height)),
@@ -194,9 +196,13 @@ class DoorBody {
   DoorBody(const DoorBody&) = delete;
   DoorBody& operator=(const DoorBody&) = delete;
 
+  /// The parameters it was built from.
   const DoorParams& params() const { return p_; }
+  /// Its Bullet body (the world adds it; its transform is the object's frame turned by o).
   btRigidBody& body() { return *body_; }
+  /// Its Bullet body.
   const btRigidBody& body() const { return *body_; }
+  /// The joint's constraint rows (friction, limits), which the world adds.
   btTypedConstraint& joint() { return joint_->constraint(); }
 
   /// Puts the door at o_d = `angle` [rad] opening at `rate` [rad/s], at rest otherwise.
@@ -220,6 +226,7 @@ class DoorBody {
 
   /// The bar's axis end points in F_W (lower, upper), at the current door angle.
   Eigen::Vector3d handle_bottom() const { return world_point(bar_bottom_); }
+  /// The bar's upper axis end point in F_W, at the current door angle.
   Eigen::Vector3d handle_top() const { return world_point(bar_top_); }
 
   /// r_o of eq. (19) for the point p: the closest point of the bar's axis or of the gap line

@@ -72,8 +72,10 @@ struct ValveParams {
 /// returns it, for the valve's geometry in F_W.
 class ValveBody {
  public:
-  using Params = ValveParams;
+  using Params = ValveParams;  ///< Its parameters.
 
+  /// Builds the shapes, the body and the joint from `p`, with `contact_friction` against the
+  /// AM; the wheel at o_v = 0, at rest. `p` must be valid (ValveParams::validate).
   ValveBody(const ValveParams& p, double contact_friction)
       : p_(p),
         hub_(btVector3(p.hub_radius, p.hub_radius, 0.5 * p.hub_height)),
@@ -114,9 +116,13 @@ class ValveBody {
   ValveBody(const ValveBody&) = delete;
   ValveBody& operator=(const ValveBody&) = delete;
 
+  /// The parameters it was built from.
   const ValveParams& params() const { return p_; }
+  /// Its Bullet body (the world adds it; its transform is the object's frame turned by o).
   btRigidBody& body() { return *body_; }
+  /// Its Bullet body.
   const btRigidBody& body() const { return *body_; }
+  /// The joint's constraint rows (friction, limits), which the world adds.
   btTypedConstraint& joint() { return joint_->constraint(); }
 
   /// Puts the wheel at o_v = `angle` [rad] turning at `rate` [rad/s].
@@ -132,6 +138,7 @@ class ValveBody {
 
   /// The rotation axis z_V, F_W.
   Eigen::Vector3d normal() const { return joint_->axis(); }
+  /// The hub's centre V, F_W.
   Eigen::Vector3d centre() const { return joint_->origin(); }
 
   /// d p / d o_v for a point p that turns with the wheel, F_W [m/rad].
