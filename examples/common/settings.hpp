@@ -60,6 +60,11 @@ inline runtime::RuntimeConfig read_runtime(Config& c) {
   r.attitude_noise = c.get<double>("estimate_noise.attitude", 0.0, non_negative());
   r.velocity_noise = c.get<double>("estimate_noise.velocity", 0.0, non_negative());
   r.noise_seed = static_cast<std::uint64_t>(c.get<int>("estimate_noise.seed", 1, non_negative()));
+  // Not in the paper: with a noisy estimate, the estimator filters position and velocity
+  // (RuntimeConfig::estimate_filter_time_constant, 20 ms; docs/tuning.md); 0: raw.
+  const bool noisy = r.position_noise > 0.0 || r.velocity_noise > 0.0;
+  r.estimate_filter_time_constant =
+      c.get<double>("estimate_noise.filter_time_constant", noisy ? 0.02 : 0.0, non_negative());
   // Not in the paper: the controller learns the plant's weight during the approach
   // (RuntimeConfig::weight_estimation_gain; docs/tuning.md). 0: eq. (10) as written.
   r.weight_estimation_gain = c.get<double>("controller.weight_estimation_gain", 8.0, non_negative());

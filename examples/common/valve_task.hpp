@@ -132,6 +132,7 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   pull.weight = c.get<double>("weights.valve.Q_pull", 10.0, non_negative());
   pull.max_force = c.get<double>("weights.valve.pull_max_force", 10.0, positive());
   pull.band = c.get<double>("weights.valve.pull_band", 0.2, positive());
+  pull.rate_scale = c.get<double>("weights.valve.pull_rate_scale", 0.5, positive());
 
   // Poses from the valve's geometry. "side" (the default): the hook 5 cm above the wheel's
   // plane, just outside the rim (the distance and vertical terms then draw it in over the rim).

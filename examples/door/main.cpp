@@ -123,6 +123,7 @@ DoorScenario make_scenario(Config& c) {
   pull.weight = c.get<double>("weights.door.Q_pull", 10.0, non_negative());
   pull.max_force = c.get<double>("weights.door.pull_max_force", 10.0, positive());
   pull.band = c.get<double>("weights.door.pull_band_deg", 6.0, positive()) * kDeg;
+  pull.rate_scale = c.get<double>("weights.door.pull_rate_scale", 0.3, positive());
   pull.reference = o_star;
 
   // Poses from the door's geometry: the hook comes level with the top of the handle and

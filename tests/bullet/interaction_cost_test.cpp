@@ -2,6 +2,7 @@
 // Table II's defaults in DoorCost and ValveCost, each term reported on its own, and the costs on
 // real door and valve rollouts.
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -71,7 +72,8 @@ TEST(InteractionCosts, PullChargesForThePushNotAppliedTowardsTheReference) {
   InteractionState x = state();
   x.object_angle = 0.0;
   x.object_motion = Eigen::Vector3d(0.0, 0.3, 0.0);  // r_o moves along +y as o grows
-  PullCost pull{.weight = 10.0, .reference = 1.0, .band = 0.1, .max_force = 8.0};
+  PullCost pull{.weight = 10.0, .reference = 1.0, .band = 0.1, .max_force = 8.0,
+                .rate_scale = std::numeric_limits<double>::infinity()};
   x.hook_force.setZero();
   EXPECT_DOUBLE_EQ(pull(x), 80.0);  // nothing pushed: Q_p F_max
   x.hook_force = Eigen::Vector3d(2.0, 3.0, 0.0);
@@ -88,6 +90,18 @@ TEST(InteractionCosts, PullChargesForThePushNotAppliedTowardsTheReference) {
   EXPECT_NEAR(pull(x), 0.5 * 80.0, 1e-9);
   x.object_angle = 1.0;
   EXPECT_DOUBLE_EQ(pull(x), 0.0);
+  // It lets go as the object turns towards o*: half at half of rate_scale, none beyond it;
+  // turning away, it charges in full.
+  x.object_angle = 0.0;
+  x.object_rate = 0.15;
+  PullCost moving = pull;
+  moving.rate_scale = 0.3;
+  EXPECT_NEAR(moving(x), 0.5 * 80.0, 1e-9);
+  x.object_rate = 0.6;
+  EXPECT_DOUBLE_EQ(moving(x), 0.0);
+  x.object_rate = -0.6;
+  EXPECT_DOUBLE_EQ(moving(x), 80.0);
+  x.object_rate = 0.0;
   // Off by default: the paper's cost.
   EXPECT_DOUBLE_EQ(PullCost{}(x), 0.0);
   EXPECT_DOUBLE_EQ(DoorCost{}.term<PullCost>().weight, 0.0);

@@ -243,10 +243,13 @@ struct TiltCost {
   }
 };
 
-/// Pulling towards o* (not in the paper): Q_p |s| (F_max - min(f_t, F_max)), with
-/// s = clamp((o* - o) / band, -1, 1), and f_t = sign(s) f_i . t >= 0 the part of the hook's force
+/// Pulling towards o* (not in the paper): Q_p |s| g (F_max - min(f_t, F_max)), with
+/// s = clamp((o* - o) / band, -1, 1), f_t = sign(s) f_i . t >= 0 the part of the hook's force
 /// f_i (eq. 20) along t, the unit direction in which the object's point r_o moves as o grows
-/// (x.object_motion): the force that turns the object towards o*. Default 0: the paper's cost.
+/// (x.object_motion): the force that turns the object towards o*; and
+/// g = clamp(1 - sign(s) do/dt / rate_scale, 0, 1), which lets go once the object turns
+/// towards o* at rate_scale: from then on eq. (18) sees the progress. Default 0: the paper's
+/// cost.
 ///
 /// Why: eq. (18) changes only once the object moves, and a hinge or valve with friction moves
 /// only once the hook pushes past its breakaway force (a 1 N m door hinge: 3 N at the handle).
@@ -263,16 +266,20 @@ struct PullCost {
   double reference = 0.0;   ///< o* [rad] (the task keeps it equal to ObjectCost's)
   double band = 0.1;        ///< |o* - o| below which the pull fades linearly to 0 [rad]
   double max_force = 10.0;  ///< F_max: a push beyond it earns nothing more [N]
+  /// The rate towards o* at which the term has let go entirely [rad/s]; infinity: never.
+  double rate_scale = 0.3;
 
-  /// The pull cost at x, from x.object_angle, x.hook_force and x.object_motion.
+  /// The pull cost at x, from x.object_angle, x.object_rate, x.hook_force and x.object_motion.
   template <class State>
   double operator()(const State& x) const {
     if (weight == 0.0) return 0.0;
     const double s = std::clamp((reference - x.object_angle) / band, -1.0, 1.0);
+    const double towards = s >= 0.0 ? 1.0 : -1.0;
     const double lever = x.object_motion.norm();
     const double along = lever > 1e-9 ? x.hook_force.dot(x.object_motion) / lever : 0.0;
-    const double pushed = std::clamp(s >= 0.0 ? along : -along, 0.0, max_force);
-    return weight * std::abs(s) * (max_force - pushed);
+    const double pushed = std::clamp(towards * along, 0.0, max_force);
+    const double still = std::clamp(1.0 - towards * x.object_rate / rate_scale, 0.0, 1.0);
+    return weight * std::abs(s) * still * (max_force - pushed);
   }
 };
 

@@ -62,6 +62,12 @@ struct RuntimeConfig {
   double velocity_noise = 0.0;  ///< [m/s] on v and [rad/s] on omega, both in F_B.
   /// Seed of the estimate noise.
   std::uint64_t noise_seed = 1;
+  /// The estimator's filter on the noisy position and linear velocity (not in the paper): each
+  /// controller period the velocity estimate (F_W) follows the measured one with time constant
+  /// estimate_filter_time_constant [s], and the position estimate is the last one moved on by
+  /// that velocity, then the same share of the way to the measured position (no lag at a
+  /// steady velocity). 0: the controller and the planner see the raw measurement.
+  double estimate_filter_time_constant = 0.0;
   /// Weight estimation (not in the paper): while the mode is Mode::approach (free flight,
   /// before any contact) the controller integrates the vertical tracking error z - z_r into a
   /// force along z_W, gain weight_estimation_gain [N/(m s)], clamped to +-weight_estimation_limit
@@ -92,6 +98,8 @@ struct RuntimeConfig {
     for (double v : {position_noise, attitude_noise, velocity_noise}) {
       check(std::isfinite(v) && v >= 0.0, "estimate noise", v, "finite and >= 0");
     }
+    check(std::isfinite(estimate_filter_time_constant) && estimate_filter_time_constant >= 0.0,
+          "estimate_filter_time_constant", estimate_filter_time_constant, "finite and >= 0");
     check(std::isfinite(weight_estimation_gain) && weight_estimation_gain >= 0.0,
           "weight_estimation_gain", weight_estimation_gain, "finite and >= 0");
     check(std::isfinite(weight_estimation_limit) && weight_estimation_limit >= 0.0,
@@ -344,6 +352,7 @@ class Runtime {
     executing_.trajectory.push_back(0.0, hold);
     wrench_.setZero();
     weight_correction_ = 0.0;
+    filter_started_ = false;
     estimate_ = plant_.estimate();
     estimate_.reference = hold;
     latest_estimate_ = estimate_;
@@ -357,8 +366,28 @@ class Runtime {
   State measured_state(double t) {
     State x = plant_.estimate();
     add_noise(x.body);
+    filter(x.body);
     x.reference = reference_at(t);
     return x;
+  }
+
+  /// RuntimeConfig::estimate_filter_time_constant's filter, in place.
+  void filter(RigidBodyState& body) {
+    if (!(config_.estimate_filter_time_constant > 0.0)) return;
+    const Eigen::Vector3d velocity = body.attitude * body.linear_velocity;  // F_W
+    if (!filter_started_) {
+      filtered_position_ = body.position;
+      filtered_velocity_ = velocity;
+      filter_started_ = true;
+      return;
+    }
+    const double h = 1.0 / config_.rates.controller;
+    const double share = h / (config_.estimate_filter_time_constant + h);
+    filtered_velocity_ += share * (velocity - filtered_velocity_);
+    const Eigen::Vector3d predicted = filtered_position_ + h * filtered_velocity_;
+    filtered_position_ = predicted + share * (body.position - predicted);
+    body.position = filtered_position_;
+    body.linear_velocity = body.attitude.transpose() * filtered_velocity_;
   }
 
   void add_noise(RigidBodyState& body) {
@@ -497,6 +526,9 @@ class Runtime {
   State latest_estimate_ = plant_.estimate();
   Vector6d wrench_ = Vector6d::Zero();
   double weight_correction_ = 0.0;  // RuntimeConfig::weight_estimation_gain's force, z_W [N]
+  bool filter_started_ = false;     // RuntimeConfig::estimate_filter_time_constant's state
+  Eigen::Vector3d filtered_position_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d filtered_velocity_ = Eigen::Vector3d::Zero();  // F_W
   bool disturbed_ = false;
   double last_time_ = 0.0;
   RunSummary summary_;
