@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <limits>
@@ -41,35 +43,53 @@ class Config {
  public:
   Config() = default;
 
-  /// Parses `path`; throws ConfigError naming the file (and the byte of a syntax error).
+  /// Deepest nesting of objects and arrays accepted in a file or a --set value (a scenario
+  /// needs three levels; far deeper input is an error, not a stack overflow).
+  static constexpr int max_depth = 32;
+
+  /// Parses `path`; throws ConfigError naming the file (and the byte of a syntax error), also
+  /// for a directory, an unreadable file, a duplicate key, an empty key or one containing a '.'
+  /// (levels are nested objects), nesting deeper than max_depth, or a number out of the range
+  /// of a double.
   static Config load(const std::string& path) {
-    std::ifstream in(path);
+    std::error_code error;
+    if (std::filesystem::is_directory(path, error)) {
+      throw ConfigError(path + ": cannot open the file (it is a directory)");
+    }
+    std::ifstream in(path, std::ios::binary);
     if (!in) throw ConfigError(path + ": cannot open the file");
+    std::string text;
+    try {
+      std::ostringstream contents;
+      contents << in.rdbuf();
+      if (in.bad() || contents.bad()) throw ConfigError(path + ": cannot read the file");
+      text = contents.str();
+    } catch (const ConfigError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw ConfigError(path + ": cannot read the file (" + e.what() + ")");
+    }
     Config c;
     c.source_ = path;
-    try {
-      c.root_ = nlohmann::json::parse(in, nullptr, true, /*ignore_comments=*/true);
-    } catch (const nlohmann::json::parse_error& e) {
-      throw ConfigError(path + ": not valid JSON: " + e.what());
-    }
+    c.root_ = parse_json(text, path);
     if (!c.root_.is_object()) throw ConfigError(path + ": the top level must be an object");
     return c;
   }
 
-  /// A configuration from text (tests and built-in defaults).
+  /// A configuration from text (tests and built-in defaults); checked as load() checks a file.
   static Config parse(const std::string& text, std::string source = "<text>") {
     Config c;
     c.source_ = std::move(source);
-    try {
-      c.root_ = nlohmann::json::parse(text, nullptr, true, true);
-    } catch (const nlohmann::json::parse_error& e) {
-      throw ConfigError(c.source_ + ": not valid JSON: " + e.what());
-    }
+    c.root_ = parse_json(text, c.source_);
+    if (!c.root_.is_object()) throw ConfigError(c.source_ + ": the top level must be an object");
     return c;
   }
 
   /// Applies `key.path=value` from the command line; the value is JSON (a number, true,
-  /// [1, 2]) or else taken as a string.
+  /// [1, 2]) or else taken as a string. Throws ConfigError naming the assignment for an empty
+  /// level in the key (".a", "a..b", "a."), a key deeper than max_depth levels, or a value that
+  /// is JSON but not acceptable (a number beyond the range of a double, nesting too deep,
+  /// duplicate keys).
   void set(const std::string& assignment) {
     const auto eq = assignment.find('=');
     if (eq == std::string::npos || eq == 0) {
@@ -77,23 +97,30 @@ class Config {
     }
     const std::string key = assignment.substr(0, eq);
     const std::string text = assignment.substr(eq + 1);
+    const std::vector<std::string> parts = split_key(key);
+    for (const auto& part : parts) {
+      if (part.empty()) {
+        throw ConfigError("--set " + assignment + ": the key '" + key +
+                          "' has an empty level (levels are separated by single dots)");
+      }
+    }
+    if (parts.size() > static_cast<std::size_t>(max_depth)) {
+      throw ConfigError("--set " + assignment.substr(0, 80) + "...: the key has " +
+                        std::to_string(parts.size()) + " levels (at most " +
+                        std::to_string(max_depth) + ")");
+    }
     nlohmann::json value;
     try {
-      value = nlohmann::json::parse(text);
+      value = parse_checked(text, "--set " + key);
     } catch (const nlohmann::json::parse_error&) {
-      value = text;
+      value = text;  // not JSON: a string
     }
     nlohmann::json* node = &root_;
-    std::size_t begin = 0;
-    for (;;) {
-      const auto dot = key.find('.', begin);
-      const std::string part = key.substr(begin, dot - begin);
+    for (const auto& part : parts) {
       if (!node->is_object()) *node = nlohmann::json::object();
       node = &(*node)[part];
-      if (dot == std::string::npos) break;
-      begin = dot + 1;
     }
-    *node = value;
+    *node = std::move(value);
     overridden_.insert(key);
   }
 
@@ -106,14 +133,15 @@ class Config {
     used_.insert(key);
     const nlohmann::json* node = find(key);
     if (!node) return fallback;
-    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
-      if (!node->is_number_integer()) fail(key, node->dump(), "a whole number");
-    }
     T value;
-    try {
-      value = node->get<T>();
-    } catch (const nlohmann::json::exception&) {
-      fail(key, node->dump(), "of type " + type_name<T>());
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+      value = whole_number<T>(key, *node);
+    } else {
+      try {
+        value = node->get<T>();
+      } catch (const nlohmann::json::exception&) {
+        fail(key, node->dump(), "of type " + type_name<T>());
+      }
     }
     if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
       const auto v = static_cast<double>(value);
@@ -164,7 +192,7 @@ class Config {
   /// Throws ConfigError for any key in the file or on the command line that no get() read.
   void reject_unknown_keys() const {
     std::vector<std::string> keys;
-    collect(root_, "", keys);
+    collect(root_, keys);
     for (const auto& k : keys) {
       if (!used_.count(k)) {
         throw ConfigError(source_ + ": unknown key '" + k + "'" +
@@ -194,26 +222,141 @@ class Config {
 
   const nlohmann::json* find(const std::string& key) const {
     const nlohmann::json* node = &root_;
+    for (const auto& part : split_key(key)) {
+      if (!node->is_object() || !node->contains(part)) return nullptr;
+      node = &(*node)[part];
+    }
+    return node;
+  }
+
+  /// The levels of a dotted key: "a.b" gives {"a", "b"}, ".a" gives {"", "a"}.
+  static std::vector<std::string> split_key(const std::string& key) {
+    std::vector<std::string> parts;
     std::size_t begin = 0;
     for (;;) {
       const auto dot = key.find('.', begin);
-      const std::string part = key.substr(begin, dot - begin);
-      if (!node->is_object() || !node->contains(part)) return nullptr;
-      node = &(*node)[part];
-      if (dot == std::string::npos) return node;
+      parts.push_back(key.substr(begin, dot - begin));
+      if (dot == std::string::npos) return parts;
       begin = dot + 1;
     }
   }
 
-  static void collect(const nlohmann::json& node, const std::string& prefix,
-                      std::vector<std::string>& out) {
-    if (node.is_object() && !node.empty()) {
-      for (const auto& [k, v] : node.items()) {
-        collect(v, prefix.empty() ? k : prefix + "." + k, out);
-      }
-    } else if (!prefix.empty()) {
-      out.push_back(prefix);
+  /// Parses JSON text (comments allowed); throws ConfigError naming `source` for anything
+  /// load() rejects.
+  static nlohmann::json parse_json(const std::string& text, const std::string& source) {
+    try {
+      return parse_checked(text, source);
+    } catch (const nlohmann::json::parse_error& e) {
+      throw ConfigError(source + ": not valid JSON: " + e.what());
     }
+  }
+
+  /// As parse_json, but a syntax error stays a nlohmann::json::parse_error (so that --set can
+  /// take a non-JSON value as a string). The checks run in the parser's callback, as the text
+  /// is read: nlohmann's parser itself does not recurse, and nothing deeper than max_depth is
+  /// ever built.
+  static nlohmann::json parse_checked(const std::string& text, const std::string& source) {
+    // Per open object: its keys so far and the latest one (the path of the current value).
+    struct OpenObject {
+      std::set<std::string> keys;
+      std::string current;
+    };
+    std::vector<OpenObject> open;
+    // The dotted path of the value being read: the latest key of every open object (objects
+    // inside arrays take the array's key).
+    const auto joined = [&open](std::size_t levels) {
+      std::string p;
+      for (std::size_t i = 0; i < levels; ++i) p += (i ? "." : "") + open[i].current;
+      return p;
+    };
+    const auto path = [&](const std::string& last) {
+      const std::string enclosing = joined(open.size() - 1);
+      return enclosing.empty() ? last : enclosing + "." + last;
+    };
+    const nlohmann::json::parser_callback_t check = [&](int depth,
+                                                        nlohmann::json::parse_event_t event,
+                                                        nlohmann::json& parsed) {
+      using Event = nlohmann::json::parse_event_t;
+      if ((event == Event::object_start || event == Event::array_start) && depth >= max_depth) {
+        throw ConfigError(source + ": nested deeper than " + std::to_string(max_depth) +
+                          " levels, under '" + joined(open.size()) + "'");
+      }
+      if (event == Event::object_start) open.emplace_back();
+      if (event == Event::object_end && !open.empty()) open.pop_back();
+      if (event == Event::key && !open.empty()) {
+        const std::string key = parsed.get<std::string>();
+        if (key.empty()) {
+          const std::string enclosing = joined(open.size() - 1);
+          throw ConfigError(source + ": empty key " +
+                            (enclosing.empty() ? "at the top level" : "under '" + enclosing + "'"));
+        }
+        if (key.find('.') != std::string::npos) {
+          throw ConfigError(source + ": key '" + path(key) +
+                            "' contains a '.' (nest objects instead: {\"a\": {\"b\": ...}})");
+        }
+        if (!open.back().keys.insert(key).second) {
+          throw ConfigError(source + ": duplicate key '" + path(key) + "'");
+        }
+        open.back().current = key;
+      }
+      return true;
+    };
+    try {
+      return nlohmann::json::parse(text, check, /*allow_exceptions=*/true,
+                                   /*ignore_comments=*/true);
+    } catch (const nlohmann::json::parse_error&) {
+      throw;
+    } catch (const nlohmann::json::exception& e) {
+      // out_of_range 406: a number too large for a double, such as 1e999.
+      throw ConfigError(source + ": " + e.what());
+    }
+  }
+
+  /// Every leaf key of the tree, dotted; without recursion (depth is bounded when parsing,
+  /// but --set could still build a chain of levels).
+  static void collect(const nlohmann::json& root, std::vector<std::string>& out) {
+    std::vector<std::pair<const nlohmann::json*, std::string>> pending{{&root, ""}};
+    while (!pending.empty()) {
+      auto [node, prefix] = std::move(pending.back());
+      pending.pop_back();
+      if (node->is_object() && !node->empty()) {
+        for (auto it = node->rbegin(); it != node->rend(); ++it) {
+          pending.emplace_back(&*it, prefix.empty() ? it.key() : prefix + "." + it.key());
+        }
+      } else if (!prefix.empty()) {
+        out.push_back(std::move(prefix));
+      }
+    }
+  }
+
+  /// The whole number at `node` as a T, or a ConfigError naming the key when it is not one or
+  /// T cannot hold it (never wrapped: 4294967297 is not an int, -1 not an unsigned).
+  template <class T>
+  T whole_number(const std::string& key, const nlohmann::json& node) const {
+    const auto range_text = [] {
+      return "a whole number in [" + std::to_string(std::numeric_limits<T>::min()) + ", " +
+             std::to_string(std::numeric_limits<T>::max()) + "]";
+    };
+    if (!node.is_number_integer()) fail(key, node.dump(), "a whole number");
+    if (node.is_number_unsigned()) {
+      const auto v = node.get<std::uint64_t>();
+      if (v > static_cast<std::uint64_t>(std::numeric_limits<T>::max())) {
+        fail(key, node.dump(), range_text());
+      }
+      return static_cast<T>(v);
+    }
+    const auto v = node.get<std::int64_t>();
+    if constexpr (std::is_signed_v<T>) {
+      if (v < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
+          v > static_cast<std::int64_t>(std::numeric_limits<T>::max())) {
+        fail(key, node.dump(), range_text());
+      }
+    } else {
+      if (v < 0 || static_cast<std::uint64_t>(v) > std::numeric_limits<T>::max()) {
+        fail(key, node.dump(), range_text());
+      }
+    }
+    return static_cast<T>(v);
   }
 
   template <class T>

@@ -2,7 +2,10 @@
 // values (shared/reference.md, Tables I-II and the authors' solver settings) as defaults.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -12,23 +15,52 @@
 
 namespace amppi::examples {
 
+/// Upper bounds of the solver's sizes, far above any sane setting (the paper runs 20 rollouts of
+/// 66 steps, 10 iterations): beyond them a typo would allocate gigabytes or spawn a thread per
+/// rollout before the first plan.
+struct SolverLimits {
+  static constexpr int rollouts = 1'000'000;   ///< solver.rollouts
+  static constexpr int steps = 100'000;        ///< solver.steps
+  static constexpr int iterations = 10'000;    ///< solver.iterations
+  static constexpr int threads = 1024;         ///< solver.threads
+  /// solver.rollouts x solver.steps: the input samples alone are 48 bytes each (6 doubles).
+  static constexpr double rollout_steps = 1e7;
+};
+
+/// Longest run the examples accept for task.duration [s] (about 11.6 days): the runtime counts
+/// plant ticks in 64 bits, and a run this long is a typo rather than an experiment.
+inline constexpr double max_run_duration = 1e6;
+
+/// The range of a run's duration: > 0 and at most max_run_duration.
+inline Range run_duration() { return {0.0, max_run_duration, true}; }
+
 /// The authors' MPPI settings: 20 rollouts x 10 iterations of 66 steps of 15 ms, range-normalised
 /// weights with h = 20, rho = 1, 30 % cached, one noise-free sample, variance 0.25 (linear)
 /// and 0.75 (angular), Savitzky-Golay 21 / 1; bounds per task.
 inline SolverConfig read_solver(Config& c, double linear_bound, double angular_bound) {
   SolverConfig s;
-  s.rollouts = c.get<int>("solver.rollouts", 20, at_least(1));
-  s.iterations = c.get<int>("solver.iterations", 10, at_least(1));
-  s.steps = c.get<int>("solver.steps", 66, at_least(1));
+  s.rollouts = c.get<int>("solver.rollouts", 20, between(1, SolverLimits::rollouts));
+  s.iterations = c.get<int>("solver.iterations", 10, between(1, SolverLimits::iterations));
+  s.steps = c.get<int>("solver.steps", 66, between(1, SolverLimits::steps));
+  const double rollout_steps = static_cast<double>(s.rollouts) * s.steps;
+  if (rollout_steps > SolverLimits::rollout_steps) {
+    std::ostringstream m;
+    m << c.source() << ": solver.rollouts x solver.steps = " << s.rollouts << " x " << s.steps
+      << " would need " << rollout_steps * 6 * sizeof(double) / 1e9
+      << " GB for the input samples alone (it should be at most " << SolverLimits::rollout_steps
+      << " rollout-steps)";
+    throw ConfigError(m.str());
+  }
   s.dt = c.get<double>("solver.dt", 0.015, positive());
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  s.threads = c.get<int>("solver.threads", cores, at_least(1));
-  s.seed = static_cast<std::uint64_t>(c.get<int>("solver.seed", 0, non_negative()));
+  s.threads = c.get<int>("solver.threads", std::min(cores, SolverLimits::threads),
+                         between(1, SolverLimits::threads));
+  s.seed = c.get<std::uint64_t>("solver.seed", 0);
   s.inverse_temperature = c.get<double>("solver.inverse_temperature", 20.0, positive());
-  s.step_size = c.get<double>("solver.step_size", 1.0, positive());
+  s.step_size = c.get<double>("solver.step_size", 1.0, {0.0, 1.0, true});
   s.caching_fraction = c.get<double>("solver.caching_fraction", 0.3, between(0.0, 0.99));
-  s.smoothing_window = c.get<int>("solver.smoothing_window", 21, non_negative());
-  s.smoothing_order = c.get<int>("solver.smoothing_order", 1, non_negative());
+  s.smoothing_window = c.get<int>("solver.smoothing_window", 21, between(0, SolverLimits::steps));
+  s.smoothing_order = c.get<int>("solver.smoothing_order", 1, between(0, SolverLimits::steps));
   const double lin_var = c.get<double>("solver.linear_variance", 0.25, non_negative());
   const double ang_var = c.get<double>("solver.angular_variance", 0.75, non_negative());
   s.noise_std = Eigen::VectorXd(6);
@@ -59,7 +91,7 @@ inline runtime::RuntimeConfig read_runtime(Config& c) {
   r.position_noise = c.get<double>("estimate_noise.position", 0.0, non_negative());
   r.attitude_noise = c.get<double>("estimate_noise.attitude", 0.0, non_negative());
   r.velocity_noise = c.get<double>("estimate_noise.velocity", 0.0, non_negative());
-  r.noise_seed = static_cast<std::uint64_t>(c.get<int>("estimate_noise.seed", 1, non_negative()));
+  r.noise_seed = c.get<std::uint64_t>("estimate_noise.seed", 1);
   return r;
 }
 

@@ -1,13 +1,19 @@
 // Tests of the examples' scenario configuration: malformed and out-of-range values are rejected
 // with the file and the key named, unknown keys too, and overrides apply.
+#include "cli.hpp"
 #include "config.hpp"
 #include "settings.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <new>
+#include <stdexcept>
 #include <string>
+#include <system_error>
+#include <vector>
 
 namespace amppi::examples {
 namespace {
@@ -83,6 +89,170 @@ TEST(Config, DefaultsAreThePapersAndOverridesApply) {
   EXPECT_NO_THROW(c.reject_unknown_keys());
   c.set("latency.model=sometimes");
   EXPECT_NE(message_of([&] { read_runtime(c); }).find("latency.model"), std::string::npos);
+}
+
+
+/// The message of the ConfigError `f` throws; fails the test if it throws nothing or another type.
+std::string config_error(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "not a ConfigError: " << e.what();
+    return "";
+  }
+  ADD_FAILURE() << "no ConfigError";
+  return "";
+}
+
+#define EXPECT_MENTIONS(message, text) \
+  EXPECT_NE((message).find(text), std::string::npos) << "'" << (message) << "' lacks '" << (text) << "'"
+
+TEST(Config, NumberBeyondADoubleNamesTheKey) {
+  Config c = Config::parse("{}", "defaults");
+  const std::string m = config_error([&] { c.set("solver.dt=1e999"); });
+  EXPECT_MENTIONS(m, "solver.dt");
+  const std::string path = write_file("huge.json", R"({"solver": {"dt": 1e309}})");
+  const std::string f = config_error([&] { Config::load(path); });
+  EXPECT_MENTIONS(f, path);
+  EXPECT_MENTIONS(f, "1e309");
+}
+
+TEST(Config, DirectoryIsRejectedNamingIt) {
+  const std::string dir = ::testing::TempDir();
+  const std::string m = config_error([&] { Config::load(dir); });
+  EXPECT_MENTIONS(m, dir);
+  EXPECT_MENTIONS(m, "directory");
+  EXPECT_MENTIONS(config_error([] { Config::load("/nonexistent/amppi.json"); }),
+                  "/nonexistent/amppi.json: cannot open");
+}
+
+TEST(Config, WholeNumbersOutOfRangeAreRejectedNotWrapped) {
+  for (const char* assignment : {"solver.rollouts=4294967297", "solver.threads=4294967298",
+                                 "solver.rollouts=18446744073709551615",
+                                 "solver.iterations=-4294967295", "solver.seed=-1",
+                                 "solver.seed=18446744073709551616"}) {
+    Config c = Config::parse("{}", "defaults");
+    c.set(assignment);
+    const std::string m = config_error([&] { read_solver(c, 2.0, 3.0); });
+    const std::string key(assignment, std::string(assignment).find('='));
+    EXPECT_MENTIONS(m, key + " = ");
+  }
+  Config c = Config::parse("{}", "defaults");
+  c.set("solver.seed=4294967296");
+  EXPECT_EQ(read_solver(c, 2.0, 3.0).seed, 4294967296u);
+  c.set("solver.seed=18446744073709551615");
+  EXPECT_EQ(read_solver(c, 2.0, 3.0).seed, 18446744073709551615u);
+  c.set("estimate_noise.seed=18446744073709551615");
+  EXPECT_EQ(read_runtime(c).noise_seed, 18446744073709551615u);
+}
+
+TEST(Config, EmptyKeyLevelsAreRejected) {
+  for (const char* assignment : {".solver.rollouts=3", ".=1", "solver..rollouts=3", "solver.=3"}) {
+    Config c = Config::parse("{}", "defaults");
+    const std::string m = config_error([&] { c.set(assignment); });
+    EXPECT_MENTIONS(m, std::string(assignment, std::string(assignment).find('=')));
+    EXPECT_MENTIONS(m, "empty level");
+  }
+  EXPECT_MENTIONS(config_error([] { Config::parse(R"({"": {"solver": {"rollouts": 5}}})", "e.json"); }),
+                  "e.json: empty key at the top level");
+  EXPECT_MENTIONS(config_error([] { Config::parse(R"({"solver": {"": 5}})", "e.json"); }),
+                  "e.json: empty key under 'solver'");
+  // A dotted key in a file would match no getter and slip past the unknown-key check.
+  EXPECT_MENTIONS(config_error([] { Config::parse(R"({"solver.rollouts": 5})", "d.json"); }),
+                  "d.json: key 'solver.rollouts' contains a '.'");
+}
+
+TEST(Config, DeepNestingIsRejectedWithoutOverflowingTheStack) {
+  const std::size_t depth = 100000;
+  const std::string arrays = std::string(depth, '[') + std::string(depth, ']');
+  std::string objects;
+  for (std::size_t i = 0; i < depth; ++i) objects += "{\"a\":";
+  objects += "1" + std::string(depth, '}');
+  const std::string path = write_file("deep.json", "{\"x\": " + arrays + "}");
+  EXPECT_MENTIONS(config_error([&] { Config::load(path); }), path + ": nested deeper than");
+  EXPECT_MENTIONS(config_error([&] { Config::parse(objects, "o.json"); }),
+                  "o.json: nested deeper than 32 levels, under 'a.a.a");
+  Config c = Config::parse("{}", "defaults");
+  EXPECT_MENTIONS(config_error([&] { c.set("solver.dt=" + arrays); }), "--set solver.dt");
+  std::string long_key = "a";
+  for (std::size_t i = 0; i < depth; ++i) long_key += ".a";
+  EXPECT_MENTIONS(config_error([&] { c.set(long_key + "=1"); }), "levels (at most 32)");
+  // 32 levels are fine, and so is their unknown-key report.
+  std::string ok_key = "a";
+  for (int i = 1; i < Config::max_depth; ++i) ok_key += ".a";
+  c.set(ok_key + "=1");
+  EXPECT_MENTIONS(config_error([&] { c.reject_unknown_keys(); }), "unknown key 'a.a.a");
+}
+
+TEST(Config, DuplicateKeysAreRejected) {
+  EXPECT_MENTIONS(
+      config_error([] { Config::parse(R"({"solver": {"rollouts": 1, "rollouts": 2}})", "dup.json"); }),
+      "dup.json: duplicate key 'solver.rollouts'");
+  EXPECT_MENTIONS(config_error([] { Config::parse(R"({"a": 1, "b": {}, "a": 2})", "dup.json"); }),
+                  "dup.json: duplicate key 'a'");
+  // The same name in different objects is not a duplicate.
+  EXPECT_NO_THROW(Config::parse(R"({"a": {"x": 1}, "b": {"x": 2}, "c": [{"x": 1}, {"x": 2}]})"));
+  Config c = Config::parse("{}", "defaults");
+  EXPECT_MENTIONS(config_error([&] { c.set(R"(solver.dt={"a": 1, "a": 2})"); }),
+                  "--set solver.dt: duplicate key 'a'");
+}
+
+TEST(CommandLine, RepeatedConfigIsRejected) {
+  const std::string m = config_error(
+      [] { parse_arguments({"--config", "a.json", "--config", "b.json"}, "door"); });
+  EXPECT_MENTIONS(m, "--config given twice ('a.json', then 'b.json')");
+  EXPECT_MENTIONS(config_error([] { parse_arguments({"--set"}, "door"); }), "--set needs a value");
+  EXPECT_MENTIONS(config_error([] { parse_arguments({"--fast"}, "door"); }),
+                  "unknown argument '--fast'");
+  const CommandLine line =
+      parse_arguments({"--config", "a.json", "--set", "x=1", "--set", "y=2", "--quiet"}, "door");
+  EXPECT_EQ(line.options.config_path, "a.json");
+  EXPECT_EQ(line.options.overrides, (std::vector<std::string>{"x=1", "y=2"}));
+  EXPECT_EQ(line.options.output, "door.csv");
+  EXPECT_TRUE(line.options.quiet);
+  EXPECT_FALSE(line.help);
+}
+
+TEST(Settings, SizesHaveUpperBoundsThatNameTheKey) {
+  for (const char* assignment : {"solver.rollouts=2000000000", "solver.steps=2000000000",
+                                 "solver.iterations=2000000000", "solver.threads=100000"}) {
+    Config c = Config::parse("{}", "defaults");
+    c.set(assignment);
+    EXPECT_MENTIONS(config_error([&] { read_solver(c, 2.0, 3.0); }),
+                    std::string(assignment, std::string(assignment).find('=')) + " = ");
+  }
+  Config c = Config::parse("{}", "defaults");
+  c.set("solver.rollouts=1000000");
+  c.set("solver.steps=1000");
+  const std::string m = config_error([&] { read_solver(c, 2.0, 3.0); });
+  EXPECT_MENTIONS(m, "solver.rollouts x solver.steps = 1000000 x 1000 would need 48 GB");
+  c.set("solver.rollouts=400000");
+  c.set("solver.steps=25");
+  EXPECT_EQ(read_solver(c, 2.0, 3.0).rollouts, 400000);
+}
+
+TEST(Settings, RunDurationHasAnUpperBound) {
+  Config c = Config::parse(R"({"task": {"duration": 1e17}})", "long.json");
+  EXPECT_MENTIONS(config_error([&] { c.get<double>("task.duration", 40.0, run_duration()); }),
+                  "long.json: task.duration = 1e+17 (it should be finite, > 0, <= 1e+06)");
+  Config ok = Config::parse(R"({"task": {"duration": 1e6}})", "ok.json");
+  EXPECT_EQ(ok.get<double>("task.duration", 40.0, run_duration()), 1e6);
+}
+
+TEST(GuardedMain, EveryExceptionBecomesAMessageAndAnExitCode) {
+  EXPECT_EQ(guarded_main("p", [] { return 0; }), 0);
+  EXPECT_EQ(guarded_main("p", []() -> int { throw ConfigError("x"); }), 2);
+  EXPECT_EQ(guarded_main("p", []() -> int { throw std::invalid_argument("x"); }), 2);
+  EXPECT_EQ(guarded_main("p", []() -> int { throw std::bad_alloc(); }), 2);
+  EXPECT_EQ(guarded_main("p", []() -> int {
+              throw std::system_error(std::make_error_code(std::errc::resource_unavailable_try_again));
+            }),
+            2);
+  EXPECT_EQ(guarded_main("p", []() -> int { throw std::ios_base::failure("x"); }), 1);
+  EXPECT_EQ(guarded_main("p", []() -> int { throw std::runtime_error("x"); }), 1);
+  EXPECT_EQ(guarded_main("p", []() -> int { throw 42; }), 1);
 }
 
 }  // namespace
