@@ -457,7 +457,92 @@ INSTANTIATE_TEST_SUITE_P(
                       c.smoothing_window = 1;
                       c.smoothing_order = 1;
                     }},
-        InvalidCase{"smoothing_window", "21", [](SolverConfig& c) { c.smoothing_window = 21; }}));
+        InvalidCase{"smoothing_window", "21", [](SolverConfig& c) { c.smoothing_window = 21; }},
+        // A window of one point smooths nothing: 0 is "off".
+        InvalidCase{"smoothing_window", "1",
+                    [](SolverConfig& c) {
+                      c.smoothing_window = 1;
+                      c.smoothing_order = 0;
+                    }},
+        // Both bounds +inf would make every input +inf; -inf above is as wrong.
+        InvalidCase{"input_min[0]", "inf",
+                    [](SolverConfig& c) {
+                      c.input_min[0] = c.input_max[0] = std::numeric_limits<double>::infinity();
+                    }},
+        InvalidCase{"input_max[0]", "-inf",
+                    [](SolverConfig& c) {
+                      c.input_min[0] = c.input_max[0] = -std::numeric_limits<double>::infinity();
+                    }},
+        InvalidCase{"dt", "e-321", [](SolverConfig& c) { c.dt = 1e-320; }},
+        InvalidCase{"step_size", "1e+308", [](SolverConfig& c) { c.step_size = 1e308; }},
+        InvalidCase{"step_size", "1.5", [](SolverConfig& c) { c.step_size = 1.5; }},
+        InvalidCase{"weighting", "7", [](SolverConfig& c) { c.weighting = static_cast<Weighting>(7); }},
+        // Rollout 0 is the noise-free mean: one rollout would never sample.
+        InvalidCase{"rollouts", "noise_free_sample", [](SolverConfig& c) { c.rollouts = 1; }}));
+
+TEST(SolverConfig, InfiniteBoundsOnTheirOwnSideMeanUnbounded) {
+  SolverConfig cfg = pendulum_config();
+  cfg.input_min[0] = -std::numeric_limits<double>::infinity();
+  cfg.input_max[0] = std::numeric_limits<double>::infinity();
+  EXPECT_NO_THROW(cfg.validate(1));
+  cfg.rollouts = 1;
+  cfg.noise_free_sample = false;  // one rollout that samples is fine
+  EXPECT_NO_THROW(cfg.validate(1));
+}
+
+TEST(Solver, WarmStartWithANonFiniteInputChangesNothing) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 50;
+  Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, cfg);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.0);
+  const std::vector<Input1> before = solver.inputs();
+  const double time_before = solver.time();
+  std::vector<Input1> given(10, Input1(1.5));
+  given[7] = Input1(std::nan(""));
+  EXPECT_THROW(solver.warm_start(0.5, given), std::invalid_argument);
+  EXPECT_TRUE(bitwise_equal(solver.inputs(), before));
+  EXPECT_EQ(solver.time(), time_before);
+  solver.update(Eigen::Vector2d(2.0, 0.0), 0.05);
+  for (const auto& u : solver.inputs()) EXPECT_TRUE(std::isfinite(u[0]));
+}
+
+/// Stage cost 0; terminal cost +-1.5e308 by the sign of the first input: finite costs whose
+/// range (3e308) overflows.
+struct HugeRangeCost {
+  [[nodiscard]] double stage(const Eigen::Vector2d&, const Input1& u, double) const {
+    return u[0] > 0.0 ? 1.0 : 0.0;
+  }
+  [[nodiscard]] double terminal(const Eigen::Vector2d& x) const {
+    return x[1] > 0.0 ? 1.5e308 : -1.5e308;
+  }
+};
+
+TEST(Solver, CostsWhoseRangeOverflowsStillGiveFiniteWeights) {
+  for (Weighting weighting :
+       {Weighting::fixed_lambda, Weighting::range_normalized, Weighting::adaptive}) {
+    SolverConfig cfg;
+    cfg.rollouts = 64;
+    cfg.steps = 5;
+    cfg.dt = 0.05;
+    cfg.noise_std = Eigen::VectorXd::Constant(1, 1.0);
+    cfg.weighting = weighting;
+    Solver<DoubleIntegrator, HugeRangeCost> solver(DoubleIntegrator{}, HugeRangeCost{}, cfg);
+    solver.update(Eigen::Vector2d::Zero(), 0.0);
+    const IterationStats& s = solver.stats().back();
+    ASSERT_TRUE(s.mean_updated);
+    EXPECT_EQ(s.min_cost, -1.5e308);
+    EXPECT_EQ(s.max_cost, 1.5e308);
+    double total = 0.0;
+    for (double w : solver.weights()) {
+      EXPECT_TRUE(std::isfinite(w));
+      total += w;
+    }
+    EXPECT_NEAR(total, 1.0, 1e-12);
+    for (const auto& u : solver.inputs()) EXPECT_TRUE(std::isfinite(u[0])) << static_cast<int>(weighting);
+    // The weight is on the rollouts that end moving backwards (-1.5e308).
+    EXPECT_LT(solver.rollout().back()[1], 0.0) << static_cast<int>(weighting);
+  }
+}
 
 }  // namespace
 }  // namespace amppi

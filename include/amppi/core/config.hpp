@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -52,11 +53,17 @@ struct SolverConfig {
   double target_ess_fraction = 0.1;   ///< For Weighting::adaptive, in (0, 1].
   double ess_tolerance = 0.01;        ///< Adaptive: |ESS/K_finite - target| accepted, in (0, 1).
 
-  double step_size = 1.0;         ///< rho of eq. (7): mean += rho sum_k w_k eps_k (> 0).
+  /// rho of eq. (7): mean += rho sum_k w_k eps_k, in (0, 1]: 1 moves the mean to the weighted
+  /// average of the samples, less damps the update; more would extrapolate past every sample.
+  double step_size = 1.0;
   double caching_fraction = 0.0;  ///< Best fraction of the last iteration kept, in [0, 1).
-  bool noise_free_sample = true;  ///< One rollout of the mean itself in every iteration.
+  /// One rollout of the mean itself in every iteration; needs rollouts >= 2, or nothing would be
+  /// sampled.
+  bool noise_free_sample = true;
 
-  int smoothing_window = 0;  ///< Savitzky-Golay window (odd, > order); 0 disables smoothing.
+  /// Savitzky-Golay window: 0 disables smoothing; else odd, at least 3 (a window of one point
+  /// would not smooth), greater than smoothing_order and at most steps.
+  int smoothing_window = 0;
   int smoothing_order = 1;   ///< Savitzky-Golay polynomial order (>= 0).
 
   bool record_rollouts = false;  ///< Keep the states of the last iteration's rollouts (plots).
@@ -68,8 +75,13 @@ struct SolverConfig {
   /// input dimension, against which the vectors are checked.
   void validate(Eigen::Index input_size) const {
     require(rollouts >= 1, "rollouts", rollouts, "at least 1");
+    require(!noise_free_sample || rollouts >= 2, "rollouts", rollouts,
+            "at least 2 with noise_free_sample: rollout 0 is the mean itself, so one rollout "
+            "would never sample");
     require(steps >= 1, "steps", steps, "at least 1");
-    require(std::isfinite(dt) && dt > 0.0, "dt", dt, "finite and > 0");
+    // A subnormal dt (1e-320) has lost its precision, and 1 / dt overflows.
+    require(std::isnormal(dt) && dt > 0.0, "dt", dt, "finite, > 0 and a normal number");
+    require(std::isfinite(dt * steps), "steps x dt", dt * steps, "finite");
     require(iterations >= 1, "iterations", iterations, "at least 1");
     require(threads >= 1, "threads", threads, "at least 1");
     check_vector(noise_std, "noise_std", input_size, false);
@@ -83,13 +95,27 @@ struct SolverConfig {
                                       std::to_string(input_max.size()) + " entries",
            "both empty or both of the input size");
     }
+    const double inf = std::numeric_limits<double>::infinity();
     for (Eigen::Index i = 0; i < input_min.size(); ++i) {
+      // Infinite bounds mean unbounded on that side: -inf below, +inf above, never the reverse
+      // (input_min = input_max = +inf would make every input +inf).
+      if (input_min[i] == inf) fail(indexed("input_min", i), to_string(input_min[i]), "finite or -inf");
+      if (input_max[i] == -inf) fail(indexed("input_max", i), to_string(input_max[i]), "finite or +inf");
       if (input_min[i] > input_max[i]) {
-        fail("input_min[" + std::to_string(i) + "]", to_string(input_min[i]),
-             "<= input_max[" + std::to_string(i) + "] = " + to_string(input_max[i]));
+        fail(indexed("input_min", i), to_string(input_min[i]),
+             "<= " + indexed("input_max", i) + " = " + to_string(input_max[i]));
       }
     }
     check_vector(default_input, "default_input", input_size, true);
+    switch (weighting) {
+      case Weighting::fixed_lambda:
+      case Weighting::range_normalized:
+      case Weighting::adaptive:
+        break;
+      default:
+        fail("weighting", std::to_string(static_cast<int>(weighting)),
+             "fixed_lambda, range_normalized or adaptive");
+    }
     require(std::isfinite(lambda) && lambda > 0.0, "lambda", lambda, "finite and > 0");
     require(std::isfinite(inverse_temperature) && inverse_temperature > 0.0,
             "inverse_temperature", inverse_temperature, "finite and > 0");
@@ -97,14 +123,13 @@ struct SolverConfig {
             target_ess_fraction, "in (0, 1]");
     require(ess_tolerance > 0.0 && ess_tolerance < 1.0, "ess_tolerance", ess_tolerance,
             "in (0, 1)");
-    require(std::isfinite(step_size) && step_size > 0.0, "step_size", step_size,
-            "finite and > 0");
+    require(step_size > 0.0 && step_size <= 1.0, "step_size", step_size, "in (0, 1]");
     require(caching_fraction >= 0.0 && caching_fraction < 1.0, "caching_fraction",
             caching_fraction, "in [0, 1)");
     require(smoothing_order >= 0, "smoothing_order", smoothing_order, ">= 0");
     if (smoothing_window != 0) {
-      require(smoothing_window > 0 && smoothing_window % 2 == 1, "smoothing_window",
-              smoothing_window, "0 (off) or odd and positive");
+      require(smoothing_window >= 3 && smoothing_window % 2 == 1, "smoothing_window",
+              smoothing_window, "0 (off) or odd and at least 3");
       require(smoothing_window > smoothing_order, "smoothing_window", smoothing_window,
               "greater than smoothing_order = " + std::to_string(smoothing_order));
       require(smoothing_window <= steps, "smoothing_window", smoothing_window,
@@ -113,6 +138,11 @@ struct SolverConfig {
   }
 
  private:
+  static std::string indexed(const char* field, Eigen::Index i) {
+    std::ostringstream s;
+    s << field << '[' << i << ']';
+    return s.str();
+  }
   static std::string to_string(double v) {
     std::ostringstream s;
     s << v;

@@ -263,18 +263,22 @@ class Solver {
   /// Replaces the warm start: the mean becomes `inputs` (clamped; padded with default_input
   /// or cut to steps()), its first step applying at `time`, and the cache is dropped. A runtime
   /// uses it to rewind the planner to the trajectory the controller really executes, after a
-  /// plan that came too late was discarded.
+  /// plan that came too late was discarded. Throws std::invalid_argument for a non-finite time
+  /// or an input that is NaN or not finite after clamping, and then changes nothing.
   void warm_start(double time, std::span<const Input> inputs) {
     if (!std::isfinite(time)) {
       throw std::invalid_argument("amppi::Solver::warm_start: time = " + to_string(time) +
                                   " (it should be finite)");
     }
-    for (std::size_t i = 0; i < steps_; ++i) {
-      mean_[i] = i < inputs.size() ? clamp(inputs[i]) : default_input_;
-      if (!mean_[i].allFinite()) {
+    const std::size_t given = std::min(inputs.size(), steps_);
+    for (std::size_t i = 0; i < given; ++i) {  // all checks first: the strong guarantee
+      if (inputs[i].hasNaN() || !clamp(inputs[i]).allFinite()) {
         throw std::invalid_argument("amppi::Solver::warm_start: inputs[" + std::to_string(i) +
                                     "] is not finite");
       }
+    }
+    for (std::size_t i = 0; i < steps_; ++i) {
+      mean_[i] = i < given ? clamp(inputs[i]) : default_input_;
     }
     time_ = time;
     has_mean_ = true;
@@ -559,12 +563,15 @@ class Solver {
     s.min_cost = lo;
     s.max_cost = hi;
     s.mean_cost = sum / finite;
-    const double range = hi - lo;
+    // Half the range, from halves: finite even when hi - lo itself overflows (costs of
+    // +-1.5e308 are finite, their difference is not).
+    const double half_range = 0.5 * hi - 0.5 * lo;
+    const double range = 2.0 * half_range;  // may be +inf
     cost_lo_ = lo;
-    cost_range_ = range;
+    cost_half_range_ = half_range;
     // Every scheme is w = exp(-beta * (J - J_min) / range), with its own beta = range / lambda.
     double beta = 0.0;
-    if (range > 0.0) {
+    if (half_range > 0.0) {
       switch (config_.weighting) {
         case Weighting::fixed_lambda:
           beta = range / config_.lambda;
@@ -579,21 +586,26 @@ class Solver {
     }
     const double ess = assign_weights(beta);
     s.effective_sample_size = ess;
-    s.lambda = beta > 0.0 ? range / beta : inf;
+    s.lambda = config_.weighting == Weighting::fixed_lambda && half_range > 0.0 ? config_.lambda
+               : beta > 0.0                                                    ? range / beta
+                                                                               : inf;
     // update_mean(), which always follows when a cost is finite, divides the weights by
     // weight_total_ in the pass that reads them.
   }
 
   /// weights_ = exp(-beta (J - J_min) / range), not yet normalised (0 for non-finite costs);
-  /// sets weight_total_ and returns the effective sample size (sum w)^2 / sum w^2.
+  /// sets weight_total_ and returns the effective sample size (sum w)^2 / sum w^2. The
+  /// normalised cost e = (J - J_min) / range in [0, 1] is computed from halves, so that it stays
+  /// finite when the costs' range overflows; beta may be +inf (fixed lambda over such a range),
+  /// and the best rollout (e = 0) still gets weight 1.
   double assign_weights(double beta) {
-    const double lo = cost_lo_, range = cost_range_;
+    const double lo = cost_lo_, half_range = cost_half_range_;
     for_each_block([&](std::size_t b) {
       double total = 0.0, squares = 0.0;
       for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
         const double j = costs_[k];
-        const double e = range > 0.0 ? (j - lo) / range : 0.0;
-        const double w = std::isfinite(j) ? std::exp(-beta * e) : 0.0;
+        const double e = half_range > 0.0 ? (0.5 * j - 0.5 * lo) / half_range : 0.0;
+        const double w = std::isfinite(j) ? (e > 0.0 ? std::exp(-beta * e) : 1.0) : 0.0;
         weights_[k] = w;
         total += w;
         squares += w * w;
@@ -724,7 +736,7 @@ class Solver {
     int finite = 0;
   };
   std::vector<BlockSums> block_sums_;
-  double cost_lo_ = 0.0, cost_range_ = 0.0, weight_total_ = 1.0;
+  double cost_lo_ = 0.0, cost_half_range_ = 0.0, weight_total_ = 1.0;
   // Below this K the block passes run on the caller: forking costs more than it saves.
   static constexpr std::size_t kParallelBlocksMin = 512;
   [[nodiscard]] std::size_t block_end(std::size_t b) const {
