@@ -4,8 +4,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
+#include <limits>
 #include <numbers>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "amppi/models/free_flight.hpp"
 #include "amppi/models/free_flight_cost.hpp"
@@ -163,16 +170,165 @@ TEST(Runtime, RejectsBadConfiguration) {
   }
 }
 
-TEST(Runtime, RunsInRealTime) {
+// Nothing here depends on how fast the machine is: how many plans finish in a second of wall
+// clock is the benchmark's business. A loaded machine may finish none in time; the summary must
+// still add up.
+TEST(Runtime, RunsInRealTimeWithAConsistentSummary) {
   Fixture f;
   RuntimeConfig cfg;
-  cfg.duration = 1.0;
+  cfg.duration = 0.5;
   FlightRuntime runtime(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+  int ticks = 0;
+  double last_tick = -1.0;
+  bool ticks_in_order = true;
+  runtime.on_tick = [&](const TickRecord<FreeFlightState>& r) {
+    ticks_in_order = ticks_in_order && r.time > last_tick;
+    last_tick = r.time;
+    ++ticks;
+  };
   const RunSummary s = runtime.run_realtime();
-  // Timing is the benchmark's business; here: it ran, released and stayed finite.
-  EXPECT_GT(s.plans, 0);
-  EXPECT_GT(s.released, 0);
+  // Every controller period ran, whatever the wall clock did (a late one runs at once).
+  EXPECT_EQ(ticks, 126);  // 0, 4 ms, ..., 500 ms
+  EXPECT_TRUE(ticks_in_order);
+  EXPECT_NEAR(s.end_time, 0.5, 1e-9);
+  EXPECT_EQ(s.optimization_seconds.size(), static_cast<std::size_t>(s.plans));
+  EXPECT_EQ(s.release_times.size(), static_cast<std::size_t>(s.released));
+  EXPECT_LE(s.released + s.superseded + s.late + s.rejected, s.plans);
+  EXPECT_TRUE(std::is_sorted(s.release_times.begin(), s.release_times.end()));
+  for (double t : s.release_times) {
+    EXPECT_NEAR(t * 10.0, std::round(t * 10.0), 1e-9);  // on the 10 Hz release grid
+    EXPECT_LE(t, 0.5 + 1e-9);
+  }
+  for (double seconds : s.optimization_seconds) EXPECT_GT(seconds, 0.0);
+  EXPECT_EQ(s.rejected, 0);
   EXPECT_TRUE(f.plant.body().all_finite());
+}
+
+/// FreeFlightCost that throws from its stage cost, or returns NaN, when asked to: a cost that
+/// breaks on the planner's thread.
+struct FaultyCost {
+  enum class Fault { none, throws, nan };
+  FreeFlightCost cost;
+  Fault fault = Fault::none;
+  [[nodiscard]] double stage(const FreeFlightState& x, const FreeFlightModel::Input& u,
+                             double t) const {
+    if (fault == Fault::throws) throw std::runtime_error("the cost broke");
+    if (fault == Fault::nan) return std::numeric_limits<double>::quiet_NaN();
+    return cost.stage(x, u, t);
+  }
+  [[nodiscard]] double terminal(const FreeFlightState& x) const { return cost.terminal(x); }
+};
+
+using FaultyRuntime = Runtime<FreeFlightModel, FaultyCost, FreeFlightPlant>;
+
+struct FaultyFixture {
+  FreeFlightModel model;
+  FreeFlightPlant plant;
+  Planner<FreeFlightModel, FaultyCost> planner{model, FaultyCost{}, planner_config()};
+  ModeMachine<FreeFlightState> modes;
+  /// The fault of the cost the planner gets at time t.
+  std::function<FaultyCost::Fault(double)> fault_at = [](double) { return FaultyCost::Fault::none; };
+  FaultyRuntime::CostForMode cost_for_mode = [this](Mode, double t, const FreeFlightState&) {
+    return FaultyCost{FreeFlightCost(Eigen::Vector3d(1.0, 0.0, 0.0), Eigen::Matrix3d::Identity()),
+                      fault_at(t)};
+  };
+};
+
+TEST(Runtime, ACostThatThrowsOnThePlannerThreadReachesTheCaller) {
+  FaultyFixture f;
+  f.fault_at = [](double) { return FaultyCost::Fault::throws; };
+  RuntimeConfig cfg;
+  cfg.duration = 30.0;  // stopped long before by the exception
+  FaultyRuntime runtime(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+  int ticks = 0;
+  runtime.on_tick = [&](const TickRecord<FreeFlightState>&) { ++ticks; };
+  try {
+    runtime.run_realtime();
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "the cost broke");
+  }
+  EXPECT_TRUE(f.plant.body().all_finite());
+  // The same runtime and planner run again once the cost is fixed.
+  f.fault_at = [](double) { return FaultyCost::Fault::none; };
+  cfg.duration = 0.1;
+  FaultyRuntime again(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+  EXPECT_NO_THROW(again.run_realtime());
+  // And on the simulated clock the exception reaches the caller too.
+  f.fault_at = [](double) { return FaultyCost::Fault::throws; };
+  EXPECT_THROW(runtime.simulate(), std::runtime_error);
+}
+
+TEST(Runtime, AnOnTickThatThrowsStopsTheRealTimeRunAndReachesTheCaller) {
+  Fixture f;
+  RuntimeConfig cfg;
+  cfg.duration = 30.0;
+  FlightRuntime runtime(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+  int ticks = 0;
+  runtime.on_tick = [&](const TickRecord<FreeFlightState>& r) {
+    if (++ticks == 10) throw std::logic_error("on_tick at " + std::to_string(r.time));
+  };
+  EXPECT_THROW(runtime.run_realtime(), std::logic_error);
+  EXPECT_EQ(ticks, 10);
+  EXPECT_TRUE(f.plant.body().all_finite());
+  runtime.on_tick = nullptr;
+  EXPECT_NO_THROW(runtime.simulate());  // the planner thread was joined; the runtime is usable
+}
+
+TEST(Runtime, PlansWithANonFiniteCostAreRejectedAndNeverReleased) {
+  FaultyFixture f;
+  // Plans started in [0.3, 0.7) s see a cost that is NaN for every rollout.
+  f.fault_at = [](double t) {
+    return t >= 0.3 && t < 0.7 ? FaultyCost::Fault::nan : FaultyCost::Fault::none;
+  };
+  RuntimeConfig cfg;
+  cfg.duration = 1.5;
+  FaultyRuntime runtime(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+  std::vector<PlanRecord> plans;
+  std::vector<ReleaseRecord> releases;
+  runtime.on_plan = [&](const PlanRecord& p) { plans.push_back(p); };
+  runtime.on_release = [&](const ReleaseRecord& r) { releases.push_back(r); };
+  const RunSummary s = runtime.simulate();
+  EXPECT_GT(s.rejected, 0);
+  EXPECT_GT(s.released, 5);
+  std::set<std::uint64_t> rejected;
+  for (const auto& p : plans) {
+    if (p.outcome == PlanOutcome::rejected) {
+      rejected.insert(p.sequence);
+      EXPECT_FALSE(std::isfinite(p.cost));
+    }
+    if (p.outcome == PlanOutcome::released) {
+      EXPECT_TRUE(std::isfinite(p.cost));
+    }
+  }
+  EXPECT_EQ(rejected.size(), static_cast<std::size_t>(s.rejected));
+  for (const auto& r : releases) EXPECT_EQ(rejected.count(r.sequence), 0u) << r.sequence;
+  EXPECT_TRUE(f.plant.body().all_finite());
+  // The plans after the fault are continuous with what ran meanwhile.
+  EXPECT_LT(s.max_position_jump, 1e-9);
+}
+
+TEST(Runtime, RejectsALatencyBeyondThePlannersHorizonAndAnOverflowingDuration) {
+  Fixture f;  // horizon 40 x 15 ms = 0.6 s
+  RuntimeConfig cfg;
+  cfg.fixed_latency = 5.0;
+  try {
+    FlightRuntime r(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+    FAIL() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("fixed_latency = 5"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("horizon of 0.6 s"), std::string::npos) << e.what();
+  }
+  cfg.fixed_latency = 0.3;  // 1.25 x 0.3 + 0.2 = 0.575 s: fits
+  EXPECT_NO_THROW(FlightRuntime(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg));
+  cfg = {};
+  cfg.duration = 1e17;
+  try {
+    FlightRuntime r(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+    FAIL() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("duration = 1e+17"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

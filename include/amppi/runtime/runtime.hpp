@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <deque>
+#include <exception>
 #include <functional>
 #include <limits>
 #include <mutex>
@@ -73,6 +74,15 @@ struct RuntimeConfig {
   void validate() const {
     rates.validate();
     check(std::isfinite(duration) && duration > 0.0, "duration", duration, "finite and > 0");
+    // The clock counts plant ticks in 64 bits, converted through doubles: beyond 2^53 ticks
+    // (2.9e5 years at 1 kHz) the count would be inexact, and past 2^63 it wraps.
+    const double max_ticks = 9007199254740992.0;  // 2^53
+    if (!(duration * rates.plant <= max_ticks)) {
+      std::ostringstream expected;
+      expected << "at most 2^53 plant ticks, " << max_ticks / rates.plant << " s at "
+               << rates.plant << " Hz";
+      check(false, "duration", duration, expected.str());
+    }
     check(std::isfinite(fixed_latency) && fixed_latency > 0.0, "fixed_latency", fixed_latency,
           "finite and > 0");
     check(std::isfinite(latency_scale) && latency_scale > 0.0, "latency_scale", latency_scale,
@@ -106,6 +116,10 @@ enum class PlanOutcome {
   released,    ///< handed to the controller at its release time
   superseded,  ///< a newer plan for the same release was ready in time
   late,        ///< ready after its release time: discarded, the controller kept the last one
+  /// discarded unreleased, the controller kept the last one: its cost was not finite (every
+  /// rollout broke down, e.g. a dt the model cannot integrate) or its horizon ends before the
+  /// release after the one it was held for
+  rejected,
 };
 
 /// A finished plan and what became of it (Runtime::on_plan).
@@ -156,6 +170,9 @@ struct RunSummary {
   int superseded = 0;
   /// Plans ready after their release time, discarded.
   int late = 0;
+  /// Plans discarded because their cost was not finite or their horizon too short (see
+  /// PlanOutcome::rejected).
+  int rejected = 0;
   std::vector<double> release_times;        ///< times trajectories were released
   std::vector<double> optimization_seconds; ///< per plan, measured
   double max_position_jump = 0.0;           ///< largest reference jump at a release [m]
@@ -189,8 +206,10 @@ class Runtime {
   /// Called at every release, after on_plan.
   std::function<void(const ReleaseRecord&)> on_release;
 
-  /// Throws std::invalid_argument for a bad configuration, or a planner dt that is not a whole
-  /// number of plant ticks.
+  /// Throws std::invalid_argument for a bad configuration, a planner dt that is not a whole
+  /// number of plant ticks, or (Latency::fixed) a latency whose plans could not cover their
+  /// release: latency_margin x fixed_latency plus two release periods must fit in the
+  /// planner's horizon steps x dt.
   Runtime(Planner<M, C>& planner, P& plant, const ImpedanceController& controller,
           ModeMachine<State>& modes, CostForMode cost_for_mode, RuntimeConfig config)
       : planner_(planner),
@@ -203,6 +222,16 @@ class Runtime {
         noise_(config_.noise_seed) {
     if (!cost_for_mode_) {
       throw std::invalid_argument("amppi::runtime::Runtime: cost_for_mode is empty");
+    }
+    const double needed =
+        config_.latency_margin * config_.fixed_latency + 2.0 / config_.rates.release;
+    if (config_.latency == Latency::fixed && needed > horizon() + 1e-9) {
+      std::ostringstream m;
+      m << "amppi::runtime::Runtime: fixed_latency = " << config_.fixed_latency
+        << " (it should leave room in the planner's horizon of " << horizon()
+        << " s: latency_margin x fixed_latency + 2 release periods = " << needed
+        << " s; a plan must last from its start to the release after the one it is held for)";
+      throw std::invalid_argument(m.str());
     }
   }
 
@@ -255,7 +284,10 @@ class Runtime {
   }
 
   /// The whole run in real time: the planner on its own thread, the controller and the plant
-  /// paced by the wall clock in the calling thread.
+  /// paced by the wall clock in the calling thread. An exception on either thread (the cost,
+  /// the model, a callback) stops the run: the planner thread is joined, the plant is left as
+  /// its last step left it, and the exception is rethrown here (the controller thread's first,
+  /// else the planner's).
   RunSummary run_realtime() {
     start_run();
     using Clock = std::chrono::steady_clock;
@@ -267,47 +299,61 @@ class Runtime {
     const auto start = Clock::now();
     const auto now = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
     std::atomic<bool> running{true};
+    std::atomic<bool> planner_failed{false};
+    std::exception_ptr planner_error;  // written by the planner thread, read after the join
     std::thread planner_thread([&] {
-      const double dt = planner_.dt();
-      while (running.load()) {
-        State x0 = [&] {
+      try {
+        const double dt = planner_.dt();
+        while (running.load()) {
+          State x0 = [&] {
+            std::lock_guard lock(mutex_);
+            return latest_estimate_;
+          }();
+          const double wall = now();
+          const double t0 = std::floor(wall / dt) * dt;
+          {
+            // The reference at the grid time t0, from what the controller executes there.
+            std::lock_guard lock(mutex_);
+            x0.reference = reference_at(t0);
+          }
+          const double target = next_release_at_or_after(wall + predicted_latency(), wall);
+          Plan<M> plan = planner_.plan(x0, t0, target);
+          remember_latency(plan.optimization_seconds);
           std::lock_guard lock(mutex_);
-          return latest_estimate_;
-        }();
-        const double wall = now();
-        const double t0 = std::floor(wall / dt) * dt;
-        {
-          // The reference at the grid time t0, from what the controller executes there.
-          std::lock_guard lock(mutex_);
-          x0.reference = reference_at(t0);
+          finish(std::move(plan), now());
         }
-        const double target = next_release_at_or_after(wall + predicted_latency(), wall);
-        Plan<M> plan = planner_.plan(x0, t0, target);
-        remember_latency(plan.optimization_seconds);
-        std::lock_guard lock(mutex_);
-        finish(std::move(plan), now());
+      } catch (...) {
+        planner_error = std::current_exception();
+        planner_failed = true;
       }
     });
-    for (std::int64_t tick = 0; tick <= end; ++tick) {
-      std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
-                                                std::chrono::duration<double>(tick * h)));
-      const double t = static_cast<double>(tick) * h;
-      bool keep_going = true;
-      {
-        std::lock_guard lock(mutex_);
-        if (tick % release == 0) release_at(t);
-        if (tick % control == 0) {
-          if (now() - t > 0.5 / rates.controller) ++summary_.control_overruns;
-          keep_going = control_period(t);
-          latest_estimate_ = estimate_;
+    std::exception_ptr control_error;
+    try {
+      for (std::int64_t tick = 0; tick <= end && !planner_failed.load(); ++tick) {
+        std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
+                                                  std::chrono::duration<double>(tick * h)));
+        const double t = static_cast<double>(tick) * h;
+        bool keep_going = true;
+        {
+          std::lock_guard lock(mutex_);
+          if (tick % release == 0) release_at(t);
+          if (tick % control == 0) {
+            if (now() - t > 0.5 / rates.controller) ++summary_.control_overruns;
+            keep_going = control_period(t);
+            latest_estimate_ = estimate_;
+          }
         }
+        if (!keep_going) break;
+        apply_disturbance(t);
+        plant_.step(wrench_, h);
       }
-      if (!keep_going) break;
-      apply_disturbance(t);
-      plant_.step(wrench_, h);
+    } catch (...) {
+      control_error = std::current_exception();
     }
     running = false;
     planner_thread.join();
+    if (control_error) std::rethrow_exception(control_error);
+    if (planner_error) std::rethrow_exception(planner_error);
     summary_.end_time = last_time_;
     return summary_;
   }
@@ -319,6 +365,9 @@ class Runtime {
 
  private:
   void start_run() {
+    // Every run's clock starts at 0: the planner's warm start from an earlier run (or one an
+    // exception ended) would be in its future.
+    planner_.solver().reset();
     summary_ = {};
     waiting_.clear();
     recent_latencies_.clear();
@@ -379,9 +428,13 @@ class Runtime {
     summary_.optimization_seconds.push_back(plan.optimization_seconds);
     PlanRecord record{plan.sequence, plan.start_time, ready, plan.release_time,
                       plan.optimization_seconds, plan.cost, PlanOutcome::released};
-    if (plan.release_time + 1e-9 < ready) {
-      record.outcome = PlanOutcome::late;
-      ++summary_.late;
+    const bool late = plan.release_time + 1e-9 < ready;
+    // A plan must be usable until the release after its own, when the next one takes over.
+    const bool too_short =
+        plan.release_time + 1.0 / config_.rates.release > plan.start_time + horizon() + 1e-9;
+    if (late || too_short || !std::isfinite(plan.cost)) {
+      record.outcome = late ? PlanOutcome::late : PlanOutcome::rejected;
+      ++(late ? summary_.late : summary_.rejected);
       // The controller goes on with the last trajectory; so must the planner's warm start.
       planner_.rewind(waiting_.empty() ? executing_ : waiting_.back());
       if (on_plan) on_plan(record);
@@ -447,6 +500,11 @@ class Runtime {
     std::lock_guard lock(latency_mutex_);
     recent_latencies_.push_back(seconds);
     if (recent_latencies_.size() > 5) recent_latencies_.pop_front();
+  }
+
+  /// The planner's horizon steps x dt [s].
+  [[nodiscard]] double horizon() const {
+    return planner_.dt() * static_cast<double>(planner_.solver().config().steps);
   }
 
   /// The first release time >= at that is also > now.
