@@ -4,8 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 namespace amppi {
@@ -66,25 +68,59 @@ TEST(ThreadPool, ForEachWorkerRethrows) {
   EXPECT_EQ(count.load(), 2);
 }
 
-// Chunks of equal cost: each worker does its own contiguous home range, whoever else finishes
-// first, so most chunks stay with the same worker from one call to the next (the solver counts
-// on that to keep its sample buffers in one core's cache). Only stolen chunks may move.
-TEST(ThreadPool, KeepsMostChunksOnTheirHomeWorker) {
+// Each worker starts with its own contiguous home range, the same for the same n and chunk in
+// every call (the solver counts on that to keep its sample buffers in one core's cache); only
+// chunks left over when a worker is done with its own may be taken by another. Checked without
+// timing: every worker's first chunk waits until all workers have started one, so no worker
+// can finish its range and steal before the others begin, however the threads are scheduled.
+TEST(ThreadPool, EveryWorkerStartsWithItsOwnHomeRange) {
+  for (int workers : {2, 3, 4}) {
+    ThreadPool pool(workers);
+    constexpr std::size_t n = 64;
+    for (int call = 0; call < 3; ++call) {
+      std::vector<std::atomic<int>> first_chunk(static_cast<std::size_t>(workers));
+      for (auto& c : first_chunk) c = -1;
+      std::atomic<int> started{0};
+      pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) {
+        int none = -1;
+        if (first_chunk[static_cast<std::size_t>(w)].compare_exchange_strong(none, static_cast<int>(b))) {
+          started.fetch_add(1);
+          while (started.load() < workers) std::this_thread::yield();
+        }
+      });
+      for (int w = 0; w < workers; ++w) {
+        // Home range of worker w: chunks [w n / workers, (w + 1) n / workers).
+        EXPECT_EQ(first_chunk[static_cast<std::size_t>(w)].load(),
+                  static_cast<int>(static_cast<std::size_t>(w) * n / static_cast<std::size_t>(workers)))
+            << workers << " workers, worker " << w << ", call " << call;
+      }
+    }
+  }
+}
+
+// When one worker's chunk blocks until every other chunk is done, the others take over the rest
+// of its range: nothing waits for a slow worker, and every index still runs once. (The first
+// chunks wait for each other as above, so worker 1 surely starts with chunk n / 2.)
+TEST(ThreadPool, IdleWorkersTakeWhatIsLeftOfASlowWorkersRange) {
   ThreadPool pool(2);
-  constexpr std::size_t n = 64;
-  std::vector<int> first(n, -1), second(n, -1);
-  const auto record = [&](std::vector<int>& owner) {
-    pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) {
-      owner[b] = w;
-      volatile double x = 1.0;  // ~1 us of work per chunk
-      for (int i = 0; i < 300; ++i) x = x * 1.0000001;
-    });
-  };
-  record(first);
-  record(second);
-  int same = 0;
-  for (std::size_t i = 0; i < n; ++i) same += first[i] == second[i] ? 1 : 0;
-  EXPECT_GE(same, static_cast<int>(n) / 2);
+  constexpr std::size_t n = 32;
+  std::vector<int> owner(n, -1);
+  std::atomic<std::size_t> done{0};
+  std::array<std::atomic<bool>, 2> started{};
+  pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) {
+    owner[b] = w;
+    if (!started[static_cast<std::size_t>(w)].exchange(true)) {
+      while (!(started[0].load() && started[1].load())) std::this_thread::yield();
+    }
+    if (b == n / 2) {  // worker 1's first chunk: wait for all the others
+      while (done.load() < n - 1) std::this_thread::yield();
+    }
+    done.fetch_add(1);
+  });
+  EXPECT_EQ(done.load(), n);
+  EXPECT_EQ(owner[n / 2], 1);
+  for (std::size_t b = 0; b < n / 2; ++b) EXPECT_EQ(owner[b], 0) << b;
+  for (std::size_t b = n / 2 + 1; b < n; ++b) EXPECT_EQ(owner[b], 0) << b;  // taken over
 }
 
 TEST(ThreadPool, RejectsZeroWorkers) { EXPECT_THROW(ThreadPool(0), std::invalid_argument); }
