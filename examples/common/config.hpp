@@ -140,7 +140,7 @@ class Config {
       try {
         value = node->get<T>();
       } catch (const nlohmann::json::exception&) {
-        fail(key, node->dump(), "of type " + type_name<T>());
+        fail(key, text_of(*node), "of type " + type_name<T>());
       }
     }
     if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
@@ -151,7 +151,7 @@ class Config {
         expected << "finite";
         if (std::isfinite(range.min)) expected << ", " << (range.min_open ? "> " : ">= ") << range.min;
         if (std::isfinite(range.max)) expected << ", <= " << range.max;
-        fail(key, node->dump(), expected.str());
+        fail(key, text_of(*node), expected.str());
       }
     }
     return value;
@@ -212,12 +212,20 @@ class Config {
   }
 
   /// The whole configuration as read (with overrides), for the run's log.
-  [[nodiscard]] std::string dump() const { return root_.dump(2); }
+  [[nodiscard]] std::string dump() const {
+    return root_.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
+  }
 
  private:
   [[noreturn]] void fail(const std::string& key, const std::string& value,
                          const std::string& expected) const {
     throw ConfigError(source_ + ": " + key + " = " + value + " (it should be " + expected + ")");
+  }
+
+  /// A value as JSON text for a message; bytes that are not UTF-8 (a --set value is taken as
+  /// it comes) become U+FFFD instead of an exception.
+  static std::string text_of(const nlohmann::json& node) {
+    return node.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   }
 
   const nlohmann::json* find(const std::string& key) const {
@@ -337,11 +345,11 @@ class Config {
       return "a whole number in [" + std::to_string(std::numeric_limits<T>::min()) + ", " +
              std::to_string(std::numeric_limits<T>::max()) + "]";
     };
-    if (!node.is_number_integer()) fail(key, node.dump(), "a whole number");
+    if (!node.is_number_integer()) fail(key, text_of(node), "a whole number");
     if (node.is_number_unsigned()) {
       const auto v = node.get<std::uint64_t>();
       if (v > static_cast<std::uint64_t>(std::numeric_limits<T>::max())) {
-        fail(key, node.dump(), range_text());
+        fail(key, text_of(node), range_text());
       }
       return static_cast<T>(v);
     }
@@ -349,11 +357,11 @@ class Config {
     if constexpr (std::is_signed_v<T>) {
       if (v < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
           v > static_cast<std::int64_t>(std::numeric_limits<T>::max())) {
-        fail(key, node.dump(), range_text());
+        fail(key, text_of(node), range_text());
       }
     } else {
       if (v < 0 || static_cast<std::uint64_t>(v) > std::numeric_limits<T>::max()) {
-        fail(key, node.dump(), range_text());
+        fail(key, text_of(node), range_text());
       }
     }
     return static_cast<T>(v);

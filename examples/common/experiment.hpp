@@ -66,6 +66,7 @@ inline const char* outcome_name(runtime::PlanOutcome o) {
     case runtime::PlanOutcome::released: return "released";
     case runtime::PlanOutcome::superseded: return "superseded";
     case runtime::PlanOutcome::late: return "late";
+    case runtime::PlanOutcome::rejected: return "rejected";
   }
   return "?";
 }

@@ -193,7 +193,7 @@ int main(int argc, char** argv) {
     const SolverConfig solver = read_solver(config, 2.0, 3.0);
     runtime::RuntimeConfig rt = read_runtime(config);
     // Approach + interaction + retreat, each at most its timeout.
-    rt.duration = config.get<double>("task.duration", 40.0, positive());
+    rt.duration = config.get<double>("task.duration", 40.0, run_duration());
     const int log_every = config.get<int>("log.every", 1, at_least(1));
     config.reject_unknown_keys();
 

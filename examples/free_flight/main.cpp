@@ -37,7 +37,7 @@ int run(int argc, char** argv) {
   const Vector3d start = config.get_vector3("start.position", Vector3d(0.0, 0.0, 1.0));
   const Vector3d goal = config.get_vector3("goal.position", Vector3d(2.0, 0.0, 1.0));
   const double goal_yaw_deg = config.get<double>("goal.yaw_deg", 90.0);
-  const double duration = config.get<double>("duration", 5.0, amppi::examples::positive());
+  const double duration = config.get<double>("duration", 5.0, amppi::examples::run_duration());
   const double position_tolerance =
       config.get<double>("tolerance.position", 0.05, amppi::examples::positive());
   const double attitude_tolerance_deg =

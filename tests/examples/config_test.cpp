@@ -199,6 +199,15 @@ TEST(Config, DuplicateKeysAreRejected) {
                   "--set solver.dt: duplicate key 'a'");
 }
 
+// Found by the fuzz test: a --set value that is not UTF-8 is kept as a string, and printing it
+// in the message threw nlohmann's type_error instead.
+TEST(Config, ValueThatIsNotUtf8IsReportedNamingTheKey) {
+  Config c = Config::parse("{}", "defaults");
+  c.set("solver.dt=\xad\xb0");
+  EXPECT_MENTIONS(config_error([&] { read_solver(c, 2.0, 3.0); }), "defaults: solver.dt = ");
+  EXPECT_NO_THROW(static_cast<void>(c.dump()));
+}
+
 TEST(CommandLine, RepeatedConfigIsRejected) {
   const std::string m = config_error(
       [] { parse_arguments({"--config", "a.json", "--config", "b.json"}, "door"); });
