@@ -299,11 +299,12 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& opt
   CheckedFile meta_file(detail::sibling(options.output, "_meta.json"));
   meta_file.stream() << meta.dump(2) << "\n";
   meta_file.finish();
-  std::printf("%s: %.1f s %s, %d plans (%d released, %d superseded, %d late), log %s\n",
+  std::printf("%s: %.1f s %s, %d plans (%d released, %d superseded, %d late, %d rejected), "
+              "log %s\n",
               task.name.c_str(), record.summary.end_time,
               options.realtime ? "in real time" : "simulated", record.summary.plans,
               record.summary.released, record.summary.superseded, record.summary.late,
-              options.output.c_str());
+              record.summary.rejected, options.output.c_str());
   return record;
 }
 
