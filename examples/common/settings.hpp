@@ -75,16 +75,17 @@ inline SolverConfig read_solver(Config& c, double linear_bound, double angular_b
 }
 
 /// Rates (r_r = 10 Hz, r_c = 250 Hz, plant 1 kHz), latency model and state-estimate noise.
-inline runtime::RuntimeConfig read_runtime(Config& c) {
+/// On the wall clock (`realtime`) the latency model defaults to "measured": a fixed 50 ms
+/// expectation releases plans before a busy computer has finished them (18 of 51 late on 2
+/// cores), while on the simulated clock "fixed" makes a run the same on every machine.
+inline runtime::RuntimeConfig read_runtime(Config& c, bool realtime = false) {
   runtime::RuntimeConfig r;
   r.rates.release = c.get<double>("rates.release", 10.0, positive());
   r.rates.controller = c.get<double>("rates.controller", 250.0, positive());
   r.rates.plant = c.get<double>("rates.plant", 1000.0, positive());
-  const std::string latency = c.get<std::string>("latency.model", "fixed");
-  if (latency == "fixed") r.latency = runtime::Latency::fixed;
-  else if (latency == "measured") r.latency = runtime::Latency::measured;
-  else throw ConfigError(c.source() + ": latency.model = \"" + latency +
-                         "\" (it should be \"fixed\" or \"measured\")");
+  const std::string latency = c.get_choice("latency.model", realtime ? "measured" : "fixed",
+                                           {"fixed", "measured"});
+  r.latency = latency == "fixed" ? runtime::Latency::fixed : runtime::Latency::measured;
   r.fixed_latency = c.get<double>("latency.fixed", 0.05, positive());
   r.latency_scale = c.get<double>("latency.scale", 1.0, positive());
   r.latency_margin = c.get<double>("latency.margin", 1.25, at_least(1.0));

@@ -246,7 +246,7 @@ int main(int argc, char** argv) {
     Config config = load_config(options);
     DoorScenario s = make_scenario(config);
     const SolverConfig solver = read_solver(config, 2.0, 3.0);
-    runtime::RuntimeConfig rt = read_runtime(config);
+    runtime::RuntimeConfig rt = read_runtime(config, options.realtime);
     // Approach + interaction + retreat, each at most its timeout.
     rt.duration = config.get<double>("task.duration", 40.0, run_duration());
     const int log_every = config.get<int>("log.every", 1, at_least(1));

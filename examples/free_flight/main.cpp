@@ -32,6 +32,12 @@ int run(int argc, char** argv) {
   const auto options = amppi::examples::parse_options(
       argc, argv, "MPPI flies the AM from hover to a goal pose (free flight)", "free_flight");
   amppi::examples::Config config = amppi::examples::load_config(options);
+  if (options.realtime) {
+    // This example steps the solver in a plain loop (no runtime): there is no wall clock to run on.
+    throw amppi::examples::ConfigError(
+        "--realtime: the free-flight example runs the solver in a plain loop on the simulated "
+        "clock only; the door and valve examples run in real time");
+  }
 
   // Scenario: hover at `start`, goal 2 m away with yaw +90 deg (Table II free-flight weights).
   const Vector3d start = config.get_vector3("start.position", Vector3d(0.0, 0.0, 1.0));

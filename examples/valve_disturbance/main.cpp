@@ -40,7 +40,7 @@ int main(int argc, char** argv) {
     interaction.max_time = interaction_time;
     ValveTask task = make_valve_task(config, "valve_disturbance", reference, interaction);
     const SolverConfig solver = read_solver(config, 4.0, 1.0);
-    runtime::RuntimeConfig rt = read_runtime(config);
+    runtime::RuntimeConfig rt = read_runtime(config, options.realtime);
     rt.duration = config.get<double>("task.duration", 8.0 + interaction_time + 6.0, run_duration());
     const int log_every = config.get<int>("log.every", 1, at_least(1));
     config.reject_unknown_keys();
