@@ -139,7 +139,9 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
   // "above": the hook comes down into the wheel between the two spokes nearest to 180 deg from
   // spoke 0, `insert_radius` from the hub, from straight above, and leaves the same way.
   ValveWorld probe(w);
-  const double insert_radius = c.get<double>("task.insert_radius", 0.065, positive());
+  // Midway between the hub and the rim (the paper's wheel: 6.5 cm).
+  const double insert_radius = c.get<double>(
+      "task.insert_radius", 0.5 * (w.object.hub_radius + w.object.rim_radius), positive());
   const double insert_depth = c.get<double>("task.insert_depth", 0.0, Range{-0.02, 0.05});
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   const InteractionState level = probe.hover_state(0.0);  // level, rod along x_V
