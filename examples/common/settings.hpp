@@ -93,9 +93,9 @@ inline runtime::RuntimeConfig read_runtime(Config& c, bool realtime = false) {
   r.attitude_noise = c.get<double>("estimate_noise.attitude", 0.0, non_negative());
   r.velocity_noise = c.get<double>("estimate_noise.velocity", 0.0, non_negative());
   r.noise_seed = c.get<std::uint64_t>("estimate_noise.seed", 1);
-  // Not in the paper: with a noisy estimate, the estimator filters position and velocity
+  // Not in the paper: with a noisy estimate, the estimator filters the pose and the twist
   // (RuntimeConfig::estimate_filter_time_constant, 20 ms; docs/tuning.md); 0: raw.
-  const bool noisy = r.position_noise > 0.0 || r.velocity_noise > 0.0;
+  const bool noisy = r.position_noise > 0.0 || r.attitude_noise > 0.0 || r.velocity_noise > 0.0;
   r.estimate_filter_time_constant =
       c.get<double>("estimate_noise.filter_time_constant", noisy ? 0.02 : 0.0, non_negative());
   // Not in the paper: the controller learns the plant's weight during the approach

@@ -332,5 +332,67 @@ TEST(Runtime, RejectsALatencyBeyondThePlannersHorizonAndAnOverflowingDuration) {
   }
 }
 
+
+/// The body's height error after `seconds` of hovering at the origin (the goal) in approach
+/// mode, with a plant of `plant_mass` and the model's 4.4 kg.
+double hover_height_error(double plant_mass, double gain, double seconds) {
+  Fixture f;
+  f.goal.setZero();
+  RigidBodyParams heavier;
+  heavier.mass = plant_mass;
+  FreeFlightPlant plant(heavier);
+  RuntimeConfig cfg;
+  cfg.duration = seconds;
+  cfg.weight_estimation_gain = gain;
+  cfg.weight_estimation_limit = 10.0;
+  FlightRuntime runtime(f.planner, plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+  runtime.simulate();
+  return plant.body().position.z();
+}
+
+TEST(Runtime, WeightEstimationTakesOutTheOffsetOfAnUnmodelledMass) {
+  // 0.4 kg the model does not know: about 3.9 N, which the 15 N/m stiffness alone would turn
+  // into tens of centimetres; the planner's replanning alone does not remove it either.
+  const double without = hover_height_error(4.8, 0.0, 6.0);
+  const double with = hover_height_error(4.8, 8.0, 6.0);
+  EXPECT_LT(without, -0.05);
+  EXPECT_LT(std::abs(with), 0.3 * std::abs(without));
+  // With the exact mass it has nothing to correct: the run is as without it, to a millimetre.
+  EXPECT_NEAR(hover_height_error(4.4, 8.0, 3.0), hover_height_error(4.4, 0.0, 3.0), 1e-3);
+  RuntimeConfig bad;
+  bad.weight_estimation_gain = -1.0;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
+/// The RMS of the estimate's position error over a hover, for the given filter.
+double estimate_position_rms(double time_constant) {
+  Fixture f;
+  f.goal.setZero();
+  RuntimeConfig cfg;
+  cfg.duration = 2.0;
+  cfg.position_noise = 0.01;
+  cfg.attitude_noise = 0.02;
+  cfg.estimate_filter_time_constant = time_constant;
+  FlightRuntime runtime(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+  double sum = 0.0;
+  int n = 0;
+  runtime.on_tick = [&](const TickRecord<FreeFlightState>& r) {
+    sum += (r.estimate.body.position - f.plant.body().position).squaredNorm();
+    ++n;
+  };
+  runtime.simulate();
+  return std::sqrt(sum / n);
+}
+
+TEST(Runtime, EstimateFilterReducesTheNoiseTheControllerSees) {
+  const double raw = estimate_position_rms(0.0);
+  const double filtered = estimate_position_rms(0.02);
+  EXPECT_NEAR(raw, 0.01 * std::sqrt(3.0), 0.003);  // white noise of 1 cm per axis
+  EXPECT_LT(filtered, 0.5 * raw);
+  RuntimeConfig bad;
+  bad.estimate_filter_time_constant = std::nan("");
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace amppi::runtime

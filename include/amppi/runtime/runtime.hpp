@@ -63,11 +63,12 @@ struct RuntimeConfig {
   double velocity_noise = 0.0;  ///< [m/s] on v and [rad/s] on omega, both in F_B.
   /// Seed of the estimate noise.
   std::uint64_t noise_seed = 1;
-  /// The estimator's filter on the noisy position and linear velocity (not in the paper): each
-  /// controller period the velocity estimate (F_W) follows the measured one with time constant
-  /// estimate_filter_time_constant [s], and the position estimate is the last one moved on by
-  /// that velocity, then the same share of the way to the measured position (no lag at a
-  /// steady velocity). 0: the controller and the planner see the raw measurement.
+  /// The estimator's filter on the noisy pose and twist (not in the paper): each controller
+  /// period the velocity estimates (linear in F_W, angular in F_B) follow the measured ones
+  /// with time constant estimate_filter_time_constant [s], and the pose estimate is the last
+  /// one moved on by those velocities, then the same share of the way to the measured pose
+  /// (on SO(3) for the attitude; no lag at a steady velocity). 0: the controller and the
+  /// planner see the raw measurement.
   double estimate_filter_time_constant = 0.0;
   /// Weight estimation (not in the paper): while the mode is Mode::approach (free flight,
   /// before any contact) the controller integrates the vertical tracking error z - z_r into a
@@ -427,16 +428,23 @@ class Runtime {
     if (!filter_started_) {
       filtered_position_ = body.position;
       filtered_velocity_ = velocity;
+      filtered_attitude_ = body.attitude;
+      filtered_angular_velocity_ = body.angular_velocity;
       filter_started_ = true;
       return;
     }
     const double h = 1.0 / config_.rates.controller;
     const double share = h / (config_.estimate_filter_time_constant + h);
     filtered_velocity_ += share * (velocity - filtered_velocity_);
+    filtered_angular_velocity_ += share * (body.angular_velocity - filtered_angular_velocity_);
     const Eigen::Vector3d predicted = filtered_position_ + h * filtered_velocity_;
     filtered_position_ = predicted + share * (body.position - predicted);
+    const Eigen::Matrix3d turned = filtered_attitude_ * so3::exp(h * filtered_angular_velocity_);
+    filtered_attitude_ = turned * so3::exp(share * so3::log(turned.transpose() * body.attitude));
     body.position = filtered_position_;
+    body.attitude = filtered_attitude_;
     body.linear_velocity = body.attitude.transpose() * filtered_velocity_;
+    body.angular_velocity = filtered_angular_velocity_;
   }
 
   void add_noise(RigidBodyState& body) {
@@ -587,6 +595,8 @@ class Runtime {
   bool filter_started_ = false;     // RuntimeConfig::estimate_filter_time_constant's state
   Eigen::Vector3d filtered_position_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d filtered_velocity_ = Eigen::Vector3d::Zero();  // F_W
+  Eigen::Matrix3d filtered_attitude_ = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d filtered_angular_velocity_ = Eigen::Vector3d::Zero();  // F_B
   bool disturbed_ = false;
   double last_time_ = 0.0;
   RunSummary summary_;
