@@ -26,6 +26,7 @@ import math
 import os
 import random
 import re
+import shlex
 import subprocess
 import sys
 import threading
@@ -177,13 +178,13 @@ def run_scene(scene, build, out, timeout):
         failed.append(f"exit {code}")
         details.append(" | ".join(text.strip().splitlines()[-3:]))
     with open(os.path.join(out, scene["family"], scene["scene"] + ".txt"), "w") as f:
-        f.write(" ".join(cmd) + "\n\n" + text)
+        f.write(shlex.join(cmd) + "\n\n" + text)
     return {"family": scene["family"], "index": scene["index"], "scene": scene["scene"],
             "example": scene["example"], "passed": int(code == 0),
             "failed_criteria": "; ".join(failed), "details": " || ".join(details),
             "exit_code": code, "wall_seconds": f"{wall:.1f}",
             "simulated_seconds": simulated, "parameters": json.dumps(scene["parameters"]),
-            "command": " ".join(cmd)}
+            "command": shlex.join(cmd)}
 
 
 def parse_shard(text):
@@ -365,7 +366,7 @@ def command_list(args):
     shard, shards = parse_shard(args.shard)
     for k, s in enumerate(scenes(data, names, args.count, args.seed)):
         if k % shards == shard - 1:
-            print(s["scene"], " ".join(command_for(s, args.build, args.out)[1:]))
+            print(s["scene"], shlex.join(command_for(s, args.build, args.out)))
     return 0
 
 
