@@ -22,6 +22,7 @@
 #include "amppi/bullet/plant.hpp"
 #include "amppi/costs/interaction.hpp"
 #include "amppi/runtime/runtime.hpp"
+#include "checked_file.hpp"
 #include "cli.hpp"
 #include "config.hpp"
 
@@ -166,34 +167,6 @@ Cost free_flight_cost(Cost cost, const InteractionState& goal, const FreeFlightW
   pose.goal_attitude = goal.body.attitude;
   return cost;
 }
-
-/// A file the run writes, checked: open() creates the folder it is in and throws ConfigError
-/// naming the file when it cannot be opened, finish() when a write failed (a full disk, a
-/// name too long).
-class CheckedFile {
- public:
-  explicit CheckedFile(std::string path) : path_(std::move(path)) {
-    const std::filesystem::path folder = std::filesystem::path(path_).parent_path();
-    std::error_code error;
-    if (!folder.empty()) std::filesystem::create_directories(folder, error);
-    if (error) throw ConfigError(path_ + ": cannot create the folder: " + error.message());
-    out_.open(path_);
-    if (!out_) throw ConfigError(path_ + ": cannot write the file");
-    out_.precision(9);
-  }
-  std::ofstream& stream() { return out_; }
-  /// Flushes and closes; throws ConfigError if anything written was lost.
-  void finish() {
-    out_.flush();
-    const bool ok = out_.good();
-    out_.close();
-    if (!ok || out_.fail()) throw ConfigError(path_ + ": writing the file failed (disk full?)");
-  }
-
- private:
-  std::string path_;
-  std::ofstream out_;
-};
 
 /// Runs `task`; writes options.output (per controller period, every `log_every`-th), its
 /// _plans.csv and _meta.json (the geometry, the clock, the latency model and the resolved

@@ -1,5 +1,6 @@
 // Tests of the examples' scenario configuration: malformed and out-of-range values are rejected
 // with the file and the key named, unknown keys too, and overrides apply.
+#include "checked_file.hpp"
 #include "cli.hpp"
 #include "config.hpp"
 #include "settings.hpp"
@@ -262,6 +263,31 @@ TEST(GuardedMain, EveryExceptionBecomesAMessageAndAnExitCode) {
   EXPECT_EQ(guarded_main("p", []() -> int { throw std::ios_base::failure("x"); }), 1);
   EXPECT_EQ(guarded_main("p", []() -> int { throw std::runtime_error("x"); }), 1);
   EXPECT_EQ(guarded_main("p", []() -> int { throw 42; }), 1);
+}
+
+TEST(CheckedFile, EveryFailureNamesTheFile) {
+  // A folder that does not exist yet is made.
+  const auto folder = std::filesystem::temp_directory_path() / "amppi_checked_file_test" / "sub";
+  std::filesystem::remove_all(folder.parent_path());
+  CheckedFile ok((folder / "log.csv").string());
+  ok.stream() << "time\n";
+  EXPECT_NO_THROW(ok.finish());
+  EXPECT_TRUE(std::filesystem::exists(folder / "log.csv"));
+  // A name longer than the file system allows (255 bytes) cannot be opened.
+  const std::string long_name = (folder / (std::string(300, 'x') + ".csv")).string();
+  try {
+    CheckedFile bad(long_name);
+    FAIL() << "no throw";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot write"), std::string::npos) << e.what();
+  }
+  // A full disk: the writes are lost, and finish() says so.
+  if (std::filesystem::exists("/dev/full")) {
+    CheckedFile full("/dev/full");
+    for (int i = 0; i < 100000; ++i) full.stream() << "0123456789";
+    EXPECT_THROW(full.finish(), ConfigError);
+  }
+  std::filesystem::remove_all(folder.parent_path());
 }
 
 }  // namespace
