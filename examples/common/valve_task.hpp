@@ -128,12 +128,13 @@ inline ValveTask make_valve_task(Config& c, const std::string& name, ValveRefere
       c.get<double>("weights.valve.Q_contact", 100.0, non_negative());
   // Not in Table II: charges for the push on a spoke not applied, so that a valve with
   // friction is worth pushing before it turns (PullCost; docs/tuning.md). 0: the paper's cost.
-  // The cheapest push, Q_pull / (2 Q_f) = 10 N, is above the breakaway force of a valve of
-  // 0.5 N m pushed 5 cm from its axis (a 0.08 m rim): at the door's 5 N, a 0.49 N m valve on a
-  // 0.10 m rim turned 2 rad in 45 s (scene valve_all_000 of seed 3).
+  // Its largest charge, Q_pull F_max = 100 per step, must not exceed Q_contact's: at Q_pull 20,
+  // F_max 15 (a 10 N push, for a 0.5 N m valve) the AM, lifted off by the paper's first
+  // disturbance, came down with its rod on the rim and turned the valve by friction, which
+  // the term's rate fade rewarded, until it crashed (docs/tuning.md).
   auto& pull = interaction_cost.term<PullCost>();
-  pull.weight = c.get<double>("weights.valve.Q_pull", 20.0, non_negative());
-  pull.max_force = c.get<double>("weights.valve.pull_max_force", 15.0, positive());
+  pull.weight = c.get<double>("weights.valve.Q_pull", 10.0, non_negative());
+  pull.max_force = c.get<double>("weights.valve.pull_max_force", 10.0, positive());
   pull.band = c.get<double>("weights.valve.pull_band", 0.2, positive());
   pull.rate_scale = c.get<double>("weights.valve.pull_rate_scale", 0.5, positive());
 
