@@ -90,10 +90,15 @@ TEST(InteractionCosts, PullChargesForThePushNotAppliedTowardsTheReference) {
   EXPECT_NEAR(pull(x), 0.5 * 80.0, 1e-9);
   x.object_angle = 1.0;
   EXPECT_DOUBLE_EQ(pull(x), 0.0);
-  // It lets go as the object turns towards o*: half at half of rate_scale, none beyond it;
-  // turning away, it charges in full.
+  // It lets go as the hook turns the object towards o*: half at half of rate_scale, none
+  // beyond it; turning away, it charges in full; turned by anything but the hook, in full.
   x.object_angle = 0.0;
   x.object_rate = 0.15;
+  x.hook_contact = false;
+  PullCost by_the_rod = pull;
+  by_the_rod.rate_scale = 0.3;
+  EXPECT_DOUBLE_EQ(by_the_rod(x), 80.0);
+  x.hook_contact = true;
   PullCost moving = pull;
   moving.rate_scale = 0.3;
   EXPECT_NEAR(moving(x), 0.5 * 80.0, 1e-9);

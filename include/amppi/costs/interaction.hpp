@@ -247,9 +247,11 @@ struct TiltCost {
 /// s = clamp((o* - o) / band, -1, 1), f_t = sign(s) f_i . t >= 0 the part of the hook's force
 /// f_i (eq. 20) along t, the unit direction in which the object's point r_o moves as o grows
 /// (x.object_motion): the force that turns the object towards o*; and
-/// g = clamp(1 - sign(s) do/dt / rate_scale, 0, 1), which lets go once the object turns
-/// towards o* at rate_scale: from then on eq. (18) sees the progress. Default 0: the paper's
-/// cost.
+/// g = clamp(1 - sign(s) do/dt / rate_scale, 0, 1) while the hook touches the object (else 1),
+/// which lets go once the hook turns it towards o* at rate_scale: from then on eq. (18) sees the
+/// progress. Only the hook's turning counts: a rod that rests on the valve's rim and turns it
+/// by friction earns nothing here (with any turning counted, the paper's disturbance run came
+/// down on the rim after a lift, pressed on, and crashed). Default 0: the paper's cost.
 ///
 /// Why: eq. (18) changes only once the object moves, and a hinge or valve with friction moves
 /// only once the hook pushes past its breakaway force (a 1 N m door hinge: 3 N at the handle).
@@ -278,7 +280,8 @@ struct PullCost {
     const double lever = x.object_motion.norm();
     const double along = lever > 1e-9 ? x.hook_force.dot(x.object_motion) / lever : 0.0;
     const double pushed = std::clamp(towards * along, 0.0, max_force);
-    const double still = std::clamp(1.0 - towards * x.object_rate / rate_scale, 0.0, 1.0);
+    const double still =
+        x.hook_contact ? std::clamp(1.0 - towards * x.object_rate / rate_scale, 0.0, 1.0) : 1.0;
     return weight * std::abs(s) * still * (max_force - pushed);
   }
 };
