@@ -216,10 +216,7 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& opt
       const auto& b = r.estimate.body;
       const Eigen::Vector3d rpy = detail::roll_pitch_yaw(b.attitude);
       const Eigen::Vector3d ref_rpy = detail::roll_pitch_yaw(r.reference.attitude);
-      Eigen::Vector3d disturbance = Eigen::Vector3d::Zero();
-      for (const auto& d : runtime_config.disturbances) {
-        if (r.disturbed && r.time >= d.start && r.time < d.end) disturbance += d.force;
-      }
+      const Eigen::Vector3d& disturbance = r.disturbance;
       const Eigen::Vector3d& f = r.estimate.hook_force;
       csv << r.time << ',' << to_string(r.mode) << ',' << b.position.x() << ','
           << b.position.y() << ',' << b.position.z() << ',' << rpy.x() << ',' << rpy.y() << ','

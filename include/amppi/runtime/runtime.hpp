@@ -179,6 +179,8 @@ struct TickRecord {
   const Vector6d& wrench;            ///< w_c, F_B
   /// Whether a disturbance acted over the last plant tick.
   bool disturbed = false;
+  /// The disturbance force of the last plant tick, F_W [N] (zero when none acted).
+  Eigen::Vector3d disturbance = Eigen::Vector3d::Zero();
 };
 
 /// Counts and extremes of a whole run (Runtime::simulate, Runtime::run_realtime).
@@ -478,7 +480,7 @@ class Runtime {
     }
     if (on_tick) {
       on_tick(TickRecord<State>{t, modes_.mode(), estimate_, estimate_.reference, wrench_,
-                                disturbed_});
+                                disturbed_, disturbance_});
     }
     return !(config_.stop_when_done && modes_.mode() == Mode::done);
   }
@@ -547,6 +549,7 @@ class Runtime {
       if (t >= d.start && t < d.end) f += d.force;
     }
     disturbed_ = !f.isZero();
+    disturbance_ = f;
     plant_.set_disturbance(f);
   }
 
@@ -598,6 +601,7 @@ class Runtime {
   Eigen::Matrix3d filtered_attitude_ = Eigen::Matrix3d::Identity();
   Eigen::Vector3d filtered_angular_velocity_ = Eigen::Vector3d::Zero();  // F_B
   bool disturbed_ = false;
+  Eigen::Vector3d disturbance_ = Eigen::Vector3d::Zero();  // of the last plant tick, F_W
   double last_time_ = 0.0;
   RunSummary summary_;
   std::mutex mutex_;  // real time: executing_, waiting_, estimates, summary_ between threads
