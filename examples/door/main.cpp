@@ -117,6 +117,14 @@ DoorScenario make_scenario(Config& c) {
   // touched"; at 100 those three passed (docs/tuning.md).
   interaction.term<UnwantedContactCost>().weight =
       c.get<double>("weights.door.Q_contact", 100.0, non_negative());
+  // Not in the paper: a near miss within 5 mm of the door counts too, in every mode. With a
+  // touch alone charged, 3 of 65 sweep scenes failed "only the hook touched": the rollouts'
+  // rod passed 0-2 mm over the bar's top while the body pitched nose-up in the pull (0.25 rad
+  // takes the rod 7.5 mm down at the bar), and the plant, never running exactly the rollout,
+  // touched it for 100-200 ms (docs/tuning.md). 0: a touch alone counts.
+  interaction.term<UnwantedContactCost>().margin =
+      c.get<double>("weights.door.contact_margin", 0.005,
+                    between(0.0, InteractionState::kClearanceHorizon));
   // Not in Table II: charges for the pull not applied, so that a stiff hinge is worth pulling
   // before it moves (PullCost; docs/tuning.md). Q_pull = 0: the paper's cost.
   auto& pull = interaction.term<PullCost>();
