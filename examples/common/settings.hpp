@@ -98,9 +98,18 @@ inline runtime::RuntimeConfig read_runtime(Config& c, bool realtime = false) {
   const bool noisy = r.position_noise > 0.0 || r.attitude_noise > 0.0 || r.velocity_noise > 0.0;
   r.estimate_filter_time_constant =
       c.get<double>("estimate_noise.filter_time_constant", noisy ? 0.02 : 0.0, non_negative());
-  // Not in the paper: the controller learns the plant's weight during the approach
-  // (RuntimeConfig::weight_estimation_gain; docs/tuning.md). 0: eq. (10) as written.
-  r.weight_estimation_gain = c.get<double>("controller.weight_estimation_gain", 8.0, non_negative());
+  // Not in the paper: the controller learns the plant's weight during the approach, by a
+  // momentum observer (RuntimeConfig::weight_observer_bandwidth, 4 /s) or the integral of the
+  // height error (RuntimeConfig::weight_estimation_gain, 8 N/(m s)); docs/tuning.md. "off":
+  // eq. (10) as written.
+  const std::string weight_estimation =
+      c.get_choice("controller.weight_estimation", "observer", {"observer", "integral", "off"});
+  const double observer_bandwidth =
+      c.get<double>("controller.weight_observer_bandwidth", 4.0, positive());
+  const double integral_gain =
+      c.get<double>("controller.weight_estimation_gain", 8.0, positive());
+  if (weight_estimation == "observer") r.weight_observer_bandwidth = observer_bandwidth;
+  if (weight_estimation == "integral") r.weight_estimation_gain = integral_gain;
   r.weight_estimation_limit =
       c.get<double>("controller.weight_estimation_limit", 10.0, non_negative());
   return r;

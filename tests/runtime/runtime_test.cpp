@@ -334,8 +334,9 @@ TEST(Runtime, RejectsALatencyBeyondThePlannersHorizonAndAnOverflowingDuration) {
 
 
 /// The body's height error after `seconds` of hovering at the origin (the goal) in approach
-/// mode, with a plant of `plant_mass` and the model's 4.4 kg.
-double hover_height_error(double plant_mass, double gain, double seconds) {
+/// mode, with a plant of `plant_mass` and the model's 4.4 kg; `gain` for the integral weight
+/// estimate, `bandwidth` for the momentum observer.
+double hover_height_error(double plant_mass, double gain, double seconds, double bandwidth = 0.0) {
   Fixture f;
   f.goal.setZero();
   RigidBodyParams heavier;
@@ -344,6 +345,7 @@ double hover_height_error(double plant_mass, double gain, double seconds) {
   RuntimeConfig cfg;
   cfg.duration = seconds;
   cfg.weight_estimation_gain = gain;
+  cfg.weight_observer_bandwidth = bandwidth;
   cfg.weight_estimation_limit = 10.0;
   FlightRuntime runtime(f.planner, plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
   runtime.simulate();
@@ -362,6 +364,34 @@ TEST(Runtime, WeightEstimationTakesOutTheOffsetOfAnUnmodelledMass) {
   RuntimeConfig bad;
   bad.weight_estimation_gain = -1.0;
   EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
+TEST(Runtime, WeightObserverTakesOutTheOffsetFasterThanTheIntegral) {
+  // The same 0.4 kg; after 1.5 s the observer (1 / K_o = 0.25 s) has taken out most of the
+  // offset, the integral (held under D_v K_v / m by stability) much less of it.
+  const double without = hover_height_error(4.8, 0.0, 1.5);
+  const double integral = hover_height_error(4.8, 8.0, 1.5);
+  const double observer = hover_height_error(4.8, 0.0, 1.5, 4.0);
+  EXPECT_LT(without, -0.03);
+  EXPECT_LT(std::abs(observer), 0.5 * std::abs(integral));
+  EXPECT_LT(std::abs(observer), 0.3 * std::abs(without));
+  // And it holds: no drift or oscillation after a longer hover.
+  EXPECT_LT(std::abs(hover_height_error(4.8, 0.0, 6.0, 4.0)), 0.3 * std::abs(without));
+  // A lighter plant floats, and the observer brings it down as well.
+  EXPECT_LT(std::abs(hover_height_error(4.0, 0.0, 3.0, 4.0)),
+            0.3 * std::abs(hover_height_error(4.0, 0.0, 3.0)));
+  // With the exact mass it has nothing to correct: the run is as without it, to a millimetre.
+  EXPECT_NEAR(hover_height_error(4.4, 0.0, 3.0, 4.0), hover_height_error(4.4, 0.0, 3.0), 1e-3);
+  RuntimeConfig both;
+  both.weight_estimation_gain = 8.0;
+  both.weight_observer_bandwidth = 4.0;
+  try {
+    both.validate();
+    ADD_FAILURE() << "both weight estimates at once must be refused";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("weight_observer_bandwidth"), std::string::npos)
+        << e.what();
+  }
 }
 
 /// The RMS of the estimate's position error over a hover, for the given filter.

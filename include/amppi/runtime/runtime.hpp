@@ -79,7 +79,18 @@ struct RuntimeConfig {
   /// planner's model does not simulate it: it makes the plant behave like the model. 0: off,
   /// eq. (10) as the paper writes it.
   double weight_estimation_gain = 0.0;
-  double weight_estimation_limit = 0.0;  ///< [N]
+  double weight_estimation_limit = 0.0;  ///< [N], for either estimate
+  /// Weight estimation from the vertical momentum instead (not in the paper): while the mode is
+  /// Mode::approach, a first-order momentum observer of bandwidth weight_observer_bandwidth
+  /// [1/s] estimates the vertical force the controller's model does not know,
+  /// f' = K_o (f_true - f), from m v_z and the vertical forces the controller applied (its
+  /// command and m g, with the controller's model m), and the controller cancels it (clamped to
+  /// +-weight_estimation_limit), keeping the last estimate after the approach. Unlike the
+  /// integral of z - z_r, its speed does not depend on the impedance: the integral must stay
+  /// under D_v K_v / m = 17 N/(m s) with Table I's gains to be stable, which takes seconds to
+  /// take out a 4 N offset; the observer takes 1 / K_o. 0: off. At most one of this and
+  /// weight_estimation_gain may be set.
+  double weight_observer_bandwidth = 0.0;
   /// Forces on the end-effector; overlapping ones add up.
   std::vector<Disturbance> disturbances;
   bool stop_when_done = true;  ///< end the run when the mode machine reaches Mode::done
@@ -115,6 +126,11 @@ struct RuntimeConfig {
           "weight_estimation_gain", weight_estimation_gain, "finite and >= 0");
     check(std::isfinite(weight_estimation_limit) && weight_estimation_limit >= 0.0,
           "weight_estimation_limit", weight_estimation_limit, "finite and >= 0");
+    check(std::isfinite(weight_observer_bandwidth) && weight_observer_bandwidth >= 0.0,
+          "weight_observer_bandwidth", weight_observer_bandwidth, "finite and >= 0");
+    check(!(weight_observer_bandwidth > 0.0 && weight_estimation_gain > 0.0),
+          "weight_observer_bandwidth", weight_observer_bandwidth,
+          "0 while weight_estimation_gain is set (one weight estimate at a time)");
     for (const auto& d : disturbances) {
       check(std::isfinite(d.start) && std::isfinite(d.end) && d.end > d.start,
             "disturbances.end", d.end, "finite and after its start");
@@ -404,6 +420,8 @@ class Runtime {
     executing_.trajectory.push_back(0.0, hold);
     wrench_.setZero();
     weight_correction_ = 0.0;
+    observer_started_ = false;
+    applied_vertical_force_ = 0.0;
     filter_started_ = false;
     estimate_ = plant_.estimate();
     estimate_.reference = hold;
@@ -475,14 +493,42 @@ class Runtime {
             weight_correction_ - config_.weight_estimation_gain * error / config_.rates.controller,
             -config_.weight_estimation_limit, config_.weight_estimation_limit);
       }
+    } else if (config_.weight_observer_bandwidth > 0.0 && modes_.mode() == Mode::approach) {
+      observe_weight();
+    }
+    if (weight_correction_ != 0.0) {
       wrench_.template head<3>() +=
           estimate_.body.attitude.transpose() * Eigen::Vector3d(0.0, 0.0, weight_correction_);
     }
+    applied_vertical_force_ = (estimate_.body.attitude * wrench_.template head<3>()).z();
     if (on_tick) {
       on_tick(TickRecord<State>{t, modes_.mode(), estimate_, estimate_.reference, wrench_,
                                 disturbed_, disturbance_});
     }
     return !(config_.stop_when_done && modes_.mode() == Mode::done);
+  }
+
+  /// RuntimeConfig::weight_observer_bandwidth's momentum observer, one controller period: the
+  /// residual r = K_o (p - p_0 - integral of (f_applied - m g + r) dt), p = m v_z, estimates the
+  /// vertical force the model lacks; the correction cancels it.
+  void observe_weight() {
+    const RigidBodyParams& body = controller_.body().params();
+    const double momentum =
+        body.mass * (estimate_.body.attitude * estimate_.body.linear_velocity).z();
+    if (!observer_started_) {
+      observer_started_ = true;
+      observer_start_momentum_ = momentum;
+      observer_integral_ = 0.0;
+      observer_residual_ = 0.0;
+    } else {
+      const double dt = 1.0 / config_.rates.controller;
+      observer_integral_ +=
+          (applied_vertical_force_ - body.mass * body.gravity + observer_residual_) * dt;
+      observer_residual_ = config_.weight_observer_bandwidth *
+                           (momentum - observer_start_momentum_ - observer_integral_);
+    }
+    weight_correction_ = std::clamp(-observer_residual_, -config_.weight_estimation_limit,
+                                    config_.weight_estimation_limit);
   }
 
   /// A plan became available at `ready`: it waits for its release, or is late.
@@ -594,7 +640,14 @@ class Runtime {
   State estimate_ = plant_.estimate();
   State latest_estimate_ = plant_.estimate();
   Vector6d wrench_ = Vector6d::Zero();
-  double weight_correction_ = 0.0;  // RuntimeConfig::weight_estimation_gain's force, z_W [N]
+  double weight_correction_ = 0.0;  // the weight estimate's force, z_W [N]
+  // RuntimeConfig::weight_observer_bandwidth's state; the vertical force (z_W) the controller
+  // applied over the last period, gravity compensation and correction included [N].
+  bool observer_started_ = false;
+  double observer_start_momentum_ = 0.0;
+  double observer_integral_ = 0.0;
+  double observer_residual_ = 0.0;
+  double applied_vertical_force_ = 0.0;
   bool filter_started_ = false;     // RuntimeConfig::estimate_filter_time_constant's state
   Eigen::Vector3d filtered_position_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d filtered_velocity_ = Eigen::Vector3d::Zero();  // F_W
