@@ -1,6 +1,6 @@
-// Runs one interaction experiment (door or valve) through the planning-and-control runtime:
-// builds the planner and the plant from the task, logs every controller period and every plan
-// to CSV, prints progress, and hands the recorded run to the task's success criteria.
+// The examples' reporting around amppi::run_task: the CSV log of every controller period and
+// every plan, the run's _meta.json, the progress line and the timing summary; and the
+// configuration readers the door and valve examples share.
 #pragma once
 
 #include <chrono>
@@ -22,48 +22,18 @@
 #include "amppi/bullet/plant.hpp"
 #include "amppi/costs/interaction.hpp"
 #include "amppi/runtime/runtime.hpp"
+#include "amppi/tasks/free_flight_leg.hpp"
+#include "amppi/tasks/interaction_task.hpp"
+#include "amppi/version.hpp"
+#include "amppi_build_info.hpp"
 #include "checked_file.hpp"
 #include "cli.hpp"
 #include "config.hpp"
 
 namespace amppi::examples {
 
-/// What a task (door, valve, valve with disturbances) defines.
-template <class Object, class Cost>
-struct InteractionTask {
-  using World = InteractionWorld<Object>;
-  std::string name;
-  typename World::Params world;  ///< the planner's model and the plant (the same physics)
-  InteractionState start;        ///< initial state of the plant (and of the reference)
-  /// The planner's cost per mode; it sets *object_reference to the o* it uses (for the log).
-  std::function<Cost(runtime::Mode, double t, const InteractionState&)> cost_for_mode;
-  runtime::ModeMachine<InteractionState> modes;
-  std::shared_ptr<double> object_reference = std::make_shared<double>(0.0);
-  /// The plant's parameters where they differ from the planner's model (`plant.*` keys: model
-  /// mismatch); empty: the plant is `world`.
-  std::optional<typename World::Params> plant;
-  /// Geometry for the plots and the replay viewer (NAME_meta.json); run_experiment adds the
-  /// clock, the latency model and the configuration.
-  nlohmann::json meta = nlohmann::json::object();
-};
-
-/// One logged controller period.
-struct Sample {
-  double time = 0.0;
-  runtime::Mode mode = runtime::Mode::approach;
-  InteractionState state;
-  ReferenceState reference;
-  double object_reference = 0.0;
-  bool disturbed = false;
-};
-
-/// What a run recorded, for the task's criteria.
-struct RunRecord {
-  std::vector<Sample> samples;
-  std::vector<runtime::PlanRecord> plans;
-  runtime::RunSummary summary;
-  std::vector<runtime::Transition> transitions;
-};
+/// A task's run as the examples record it (amppi::TaskRun).
+using RunRecord = TaskRun;
 
 namespace detail {
 
@@ -120,26 +90,8 @@ inline nlohmann::json manipulator_meta(const AerialManipulatorGeometry& g) {
           {"rod_radius", g.rod_radius}};
 }
 
-/// `level` (a level hover state, rod along x_B) moved so that the hook tip is at `tip`, with
-/// the reference on it.
-inline InteractionState with_hook_at(InteractionState level, const AerialManipulatorGeometry& g,
-                                     const Eigen::Vector3d& tip) {
-  const Eigen::Vector3d rod = level.body.attitude.col(0);
-  level.body.position = tip - g.rod_length * rod + g.hook_length * Eigen::Vector3d::UnitZ();
-  level.reference.position = level.body.position;
-  return level;
-}
-
-/// The free-flight column of Table II (approach and retreat), and the force weight that we
-/// keep on in free flight: a cost that sees only the body cannot see the reference wind up
-/// while the hook presses on something, so without it the pressing force grows unbounded.
-struct FreeFlightWeights {
-  double q_pos = 20.0;     ///< Q_pos
-  double q_att = 10.0;     ///< Q_att
-  double terminal = 10.0;  ///< terminal weight of the pose term
-  double q_f = 1.0;        ///< Q_f (Table II: 0)
-};
-
+/// The free-flight weights (Table II's free-flight column; FreeFlightWeights' defaults):
+/// weights.free_flight.Q_pos, .Q_att, .terminal and .Q_f.
 inline FreeFlightWeights read_free_flight_weights(Config& c) {
   FreeFlightWeights w;
   w.q_pos = c.get<double>("weights.free_flight.Q_pos", w.q_pos, non_negative());
@@ -149,48 +101,16 @@ inline FreeFlightWeights read_free_flight_weights(Config& c) {
   return w;
 }
 
-/// `interaction` turned into the free-flight cost towards `goal`: only the pose, force,
-/// floor and contact terms, with the free-flight weights.
-template <class Cost>
-Cost free_flight_cost(Cost cost, const InteractionState& goal, const FreeFlightWeights& w) {
-  for (auto& weight : cost.stage_weights) weight = 0.0;
-  for (auto& weight : cost.terminal_weights) weight = 0.0;
-  cost.set_weight("pose", 1.0, w.terminal);
-  cost.set_weight("force", 1.0);
-  cost.set_weight("floor", 1.0);
-  cost.set_weight("contact", 1.0);
-  cost.template term<ForceCost>().weight = w.q_f;
-  auto& pose = cost.template term<PoseCost>();
-  pose.position_weight = w.q_pos;
-  pose.attitude_weight = w.q_att;
-  pose.goal_position = goal.body.position;
-  pose.goal_attitude = goal.body.attitude;
-  return cost;
-}
-
-/// Runs `task`; writes options.output (per controller period, every `log_every`-th), its
-/// _plans.csv and _meta.json (the geometry, the clock, the latency model and the resolved
-/// configuration `config_json`); returns the record.
+/// Runs `task` (run_task); writes options.output (per controller period, every
+/// `log_every`-th), its _plans.csv and _meta.json (`meta`, the task's geometry, with the clock,
+/// the latency model, the solver seed, amppi's version and commit, and the resolved
+/// configuration `config_json`, every key with the value the run used); prints
+/// progress; returns the record.
 template <class Object, class Cost>
-RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& options,
-                         const SolverConfig& solver, runtime::RuntimeConfig runtime_config,
-                         int log_every = 1, const nlohmann::json& config_json = {}) {
-  using World = InteractionWorld<Object>;
-  World model(task.world);
-  BulletPlant<Object> plant(task.plant.value_or(task.world), task.start);
-  // The cost of the current period, kept for the log (the task's function may be stateful,
-  // so it is called once per period, by the runtime).
-  Cost current_cost = task.cost_for_mode(runtime::Mode::approach, 0.0, task.start);
-  runtime::Planner<World, Cost> planner(model, current_cost, solver);
-  runtime::Runtime<World, Cost, BulletPlant<Object>> loop(
-      planner, plant, model.controller(), task.modes,
-      [&](runtime::Mode m, double t, const InteractionState& x) {
-        current_cost = task.cost_for_mode(m, t, x);
-        return current_cost;
-      },
-      runtime_config);
-
-  RunRecord record;
+RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::json& meta_geometry,
+                         const Options& options, const SolverConfig& solver,
+                         const runtime::RuntimeConfig& runtime_config, int log_every = 1,
+                         const nlohmann::json& config_json = {}) {
   CheckedFile csv_file(options.output);
   auto& csv = csv_file.stream();
   csv << "time,mode,x,y,z,roll,pitch,yaw,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,"
@@ -204,13 +124,14 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& opt
   plans_csv << "sequence,start_time,ready_time,release_time,optimization_seconds,cost,outcome\n";
 
   long tick = 0;
+  std::size_t plans = 0;
   double next_progress = 0.0;
   const Vector6d zero_input = Vector6d::Zero();
   const auto wall_start = std::chrono::steady_clock::now();
   const double duration = runtime_config.duration;
-  loop.on_tick = [&](const runtime::TickRecord<InteractionState>& r) {
-    const double o_star = *task.object_reference;
-    record.samples.push_back({r.time, r.mode, r.estimate, r.reference, o_star, r.disturbed});
+  TaskObserver<Cost> observer;
+  observer.on_tick = [&](const runtime::TickRecord<InteractionState>& r, double o_star,
+                         const Cost& current_cost) {
     if (tick++ % log_every == 0) {
       const auto terms = current_cost.stage_terms(r.estimate, zero_input, r.time);
       const auto& b = r.estimate.body;
@@ -243,28 +164,28 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const Options& opt
                   r.time, std::string(to_string(r.mode)).c_str(),
                   r.estimate.object_angle * 180.0 / std::numbers::pi,
                   o_star * 180.0 / std::numbers::pi,
-                  r.estimate.hook_contact ? "in contact" : "free      ", record.plans.size(),
-                  wall, left);
+                  r.estimate.hook_contact ? "in contact" : "free      ", plans, wall, left);
       std::fflush(stdout);
       next_progress += 2.0;
     }
   };
-  loop.on_plan = [&](const runtime::PlanRecord& p) {
-    record.plans.push_back(p);
+  observer.on_plan = [&](const runtime::PlanRecord& p) {
+    ++plans;
     plans_csv << p.sequence << ',' << p.start_time << ',' << p.ready_time << ','
               << p.release_time << ',' << p.optimization_seconds << ',' << p.cost << ','
               << detail::outcome_name(p.outcome) << '\n';
   };
 
-  record.summary = options.realtime ? loop.run_realtime() : loop.simulate();
-  record.transitions = task.modes.transitions();
+  RunRecord record = run_task(task, solver, runtime_config, options.realtime, observer);
   csv_file.finish();
   plans_file.finish();
-  nlohmann::json meta = task.meta;
+  nlohmann::json meta = meta_geometry;
   meta["clock"] = options.realtime ? "real-time" : "simulated";
   meta["latency_model"] =
       runtime_config.latency == runtime::Latency::fixed ? "fixed" : "measured";
   meta["solver_seed"] = solver.seed;
+  meta["amppi_version"] = AMPPI_VERSION;
+  meta["commit"] = AMPPI_BUILD_COMMIT;  // git describe --dirty at build time
   meta["config"] = config_json;
   CheckedFile meta_file(detail::sibling(options.output, "_meta.json"));
   meta_file.stream() << meta.dump(2) << "\n";

@@ -56,7 +56,7 @@ int run(int argc, char** argv) {
   FreeFlightCost cost(goal, goal_attitude);
   cost.pose().position_weight = config.get<double>("cost.Q_pos", 20.0);
   cost.pose().attitude_weight = config.get<double>("cost.Q_att", 10.0);
-  config.reject_unknown_keys();
+  if (amppi::examples::finish_config(config, options, "amppi_free_flight")) return 0;
 
   FreeFlightModel plant(params);
   FreeFlightState x0;
@@ -124,8 +124,9 @@ int run(int argc, char** argv) {
                 arrival >= 0.0 ? ("inside since t = " + std::to_string(arrival) + " s").c_str()
                                : "not inside at the end");
   std::printf("log written to %s\n", options.output.c_str());
-  return amppi::examples::report("free_flight",
-                                 {{"arrived at the goal and stayed", arrival >= 0.0, detail}});
+  return amppi::examples::report(
+      "free_flight", std::vector<amppi::examples::Criterion>{
+                         {"arrived at the goal and stayed", arrival >= 0.0, detail}});
 }
 
 }  // namespace

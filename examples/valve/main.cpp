@@ -64,20 +64,21 @@ int main(int argc, char** argv) {
     interaction.criterion = [alternation](const InteractionState&, double) {
       return alternation->reached >= alternation->rotations;
     };
-    ValveTask task = make_valve_task(
+    ValveScenario scene = make_valve_scenario(
         config, "valve", [alternation](double t, const InteractionState& x) { return (*alternation)(t, x); },
         interaction);
+    ValveTask& task = scene.task;
     const SolverConfig solver = read_solver(config, 4.0, 1.0);
     runtime::RuntimeConfig rt = read_runtime(config, options.realtime);
     rt.duration = config.get<double>("task.duration", 8.0 + interaction.max_time + 6.0, run_duration());
     const int log_every = config.get<int>("log.every", 1, at_least(1));
-    config.reject_unknown_keys();
+    if (finish_config(config, options, "amppi_valve")) return 0;
 
     std::printf("valve: K = %d rollouts x %d iterations x %d steps, %d threads, references %.1f / %.1f rad\n",
                 solver.rollouts, solver.iterations, solver.steps, solver.threads, alternation->high,
                 alternation->low);
-    const RunRecord run = run_experiment(task, options, solver, rt, log_every,
-                                         nlohmann::json::parse(config.dump()));
+    const RunRecord run = run_experiment(task, scene.meta, options, solver, rt, log_every,
+                                         config.resolved());
     print_timing(run);
 
     std::vector<Criterion> criteria;

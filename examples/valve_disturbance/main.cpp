@@ -38,12 +38,13 @@ int main(int argc, char** argv) {
     };
     runtime::ModeRule<InteractionState> interaction;
     interaction.max_time = interaction_time;
-    ValveTask task = make_valve_task(config, "valve_disturbance", reference, interaction);
+    ValveScenario scene = make_valve_scenario(config, "valve_disturbance", reference, interaction);
+    ValveTask& task = scene.task;
     const SolverConfig solver = read_solver(config, 4.0, 1.0);
     runtime::RuntimeConfig rt = read_runtime(config, options.realtime);
     rt.duration = config.get<double>("task.duration", 8.0 + interaction_time + 6.0, run_duration());
     const int log_every = config.get<int>("log.every", 1, at_least(1));
-    config.reject_unknown_keys();
+    if (finish_config(config, options, "amppi_valve_disturbance")) return 0;
     // Disturbances are timed from the start of the run; the approach takes a few seconds.
     for (int i = 0; i < count; ++i) {
       const double a = first + every * i;
@@ -52,8 +53,8 @@ int main(int argc, char** argv) {
 
     std::printf("valve_disturbance: o* advancing at %.2f rad/s, %d disturbances of %.1f N for %.1f s\n",
                 rate, count, force.norm(), length);
-    const RunRecord run = run_experiment(task, options, solver, rt, log_every,
-                                         nlohmann::json::parse(config.dump()));
+    const RunRecord run = run_experiment(task, scene.meta, options, solver, rt, log_every,
+                                         config.resolved());
     print_timing(run);
 
     // After each disturbance: the valve turns on by resume_angle within resume_window.

@@ -4,7 +4,7 @@ if(NOT TARGET amppi::bullet)
   message(STATUS "amppi: Bullet not found; the tests of amppi::bullet are skipped")
   return()
 endif()
-foreach(name conformance door valve tunnelling params interaction_cost solver allocation)
+foreach(name conformance door valve tunnelling params interaction_cost solver allocation task)
   amppi_add_test(NAME bullet_${name}_test SOURCES ${name}_test.cpp LIBS amppi::bullet
                  TIMEOUT 120 LABELS bullet)
 endforeach()

@@ -1,0 +1,174 @@
+// The task layer (include/amppi/tasks): the door and valve tasks derive their start and
+// waypoints from the object's geometry, follow their settings, refuse bad settings naming the
+// field, judge a run by criteria that say why, and run end to end through run_task.
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "amppi/tasks/door_task.hpp"
+#include "amppi/tasks/valve_task.hpp"
+
+namespace amppi {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+std::string message_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(DoorTask, StartAndWaypointsFollowTheDoorsGeometry) {
+  // The start puts the hook start_distance in front of the gap's top, whatever the door.
+  for (const auto side : {DoorParams::HingeSide::right, DoorParams::HingeSide::left}) {
+    DoorWorldParams w;
+    w.object.hinge_side = side;
+    w.object.width = 0.7;
+    w.object.handle_height = 0.5;
+    w.object.heading = 1.0;
+    w.object.hinge_position = Eigen::Vector3d(1.0, -2.0, 0.4);
+    w.object.distance_reference = DoorParams::DistanceReference::gap;  // as the task sets it
+    DoorTaskSettings s;
+    const DoorTask door = make_door_task(w, s);
+    DoorWorld world(w);
+    const Eigen::Vector3d normal = world.object().normal();
+    const Eigen::Vector3d gap_top = world.object().handle_top() -
+                                    w.object.gap_offset() * normal +
+                                    s.hook_above_handle * Eigen::Vector3d::UnitZ();
+    const InteractionState& x = door.task.start;
+    const Eigen::Vector3d hook = x.body.position + x.body.attitude * w.geometry.end_effector();
+    EXPECT_LT((hook - (gap_top + s.start_distance * normal)).norm(), 1e-12);
+    // Facing the door: the rod points into it.
+    EXPECT_NEAR(x.body.attitude.col(0).dot(-normal), 1.0, 1e-12);
+    EXPECT_EQ(door.task.world.object.distance_reference, DoorParams::DistanceReference::gap);
+    EXPECT_DOUBLE_EQ(door.reference, w.object.max_angle);
+    EXPECT_NEAR(door.success_angle, w.object.max_angle - 5.0 * kDeg, 1e-12);
+  }
+}
+
+TEST(DoorTask, SettingsReachTheCostTerms) {
+  DoorTaskSettings s;
+  s.q_o = 70.0;
+  s.q_pull = 0.0;
+  s.distance_reference = DoorParams::DistanceReference::bar_axis;
+  DoorTask door = make_door_task(DoorWorldParams{}, s);
+  const DoorCost c = door.task.cost_for_mode(runtime::Mode::interaction, 5.0, door.task.start);
+  EXPECT_EQ(c.term<ObjectCost>().weight, 70.0);
+  EXPECT_EQ(c.term<ObjectCost>().shape, ObjectCost::Shape::absolute);
+  EXPECT_EQ(c.term<UnwantedContactCost>().weight, 100.0);
+  EXPECT_EQ(c.term<PullCost>().weight, 0.0);
+  EXPECT_EQ(c.term<DistanceCost>().threshold, 0.03);  // Table II's d_min to the bar's axis
+  EXPECT_EQ(c.term<TiltCost>().weight, 50.0);
+  // Approach: the free-flight cost, the hook drawn to the first waypoint.
+  const DoorCost a = door.task.cost_for_mode(runtime::Mode::approach, 0.0, door.task.start);
+  EXPECT_EQ(a.term<PoseCost>().position_weight, 20.0);
+  ASSERT_TRUE(a.term<DistanceCost>().point.has_value());
+  EXPECT_EQ(a.term<DistanceCost>().threshold, 0.0);
+}
+
+TEST(DoorTask, BadSettingsNameTheField) {
+  DoorTaskSettings s;
+  s.q_o = -1.0;
+  EXPECT_NE(message_of([&] { make_door_task(DoorWorldParams{}, s); }).find("q_o"),
+            std::string::npos);
+  s = {};
+  s.pull_band = 0.0;
+  EXPECT_NE(message_of([&] { make_door_task(DoorWorldParams{}, s); }).find("pull_band"),
+            std::string::npos);
+  s = {};
+  s.reference = 2.0;  // past the default door's 90 deg stop
+  EXPECT_NE(message_of([&] { make_door_task(DoorWorldParams{}, s); }).find("reference"),
+            std::string::npos);
+  DoorWorldParams w;
+  w.object.width = -1.0;
+  EXPECT_NE(message_of([&] { make_door_task(w); }).find("width"), std::string::npos);
+}
+
+TEST(DoorTask, CriteriaSayWhyARunFailed) {
+  const DoorTask door = make_door_task(DoorWorldParams{});
+  TaskRun run;  // nothing happened: the approach never ended
+  TaskSample sample;
+  sample.state = door.task.start;
+  run.samples.push_back(sample);
+  const auto criteria = door_criteria(door, run);
+  ASSERT_EQ(criteria.size(), 3u);
+  EXPECT_FALSE(criteria[0].passed);
+  EXPECT_NE(criteria[0].detail.find("never started"), std::string::npos) << criteria[0].detail;
+  EXPECT_EQ(criteria[0].name, "door opened to >= 85 deg");
+  EXPECT_TRUE(criteria[1].passed);
+  const auto empty = door_criteria(door, TaskRun{});
+  EXPECT_FALSE(empty[2].passed);
+}
+
+TEST(DoorTask, RunsEndToEndThroughRunTask) {
+  // A short run on the simulated clock: the approach begins from the derived start, and the
+  // run's record has every controller period.
+  DoorTask door = make_door_task(DoorWorldParams{});
+  SolverConfig solver;
+  solver.rollouts = 20;
+  solver.iterations = 2;
+  solver.steps = 66;
+  solver.dt = 0.015;
+  solver.threads = 1;
+  solver.noise_std = Vector6d::Constant(0.5);
+  solver.input_min = -Vector6d::Constant(2.0);
+  solver.input_max = Vector6d::Constant(2.0);
+  runtime::RuntimeConfig rt;
+  rt.duration = 0.5;
+  int ticks = 0;
+  TaskObserver<DoorCost> observer;
+  observer.on_tick = [&](const runtime::TickRecord<InteractionState>&, double o_star,
+                         const DoorCost&) {
+    ++ticks;
+    EXPECT_DOUBLE_EQ(o_star, door.reference);
+  };
+  const TaskRun run = run_task(door.task, solver, rt, false, observer);
+  EXPECT_EQ(static_cast<int>(run.samples.size()), ticks);
+  EXPECT_GE(ticks, 120);  // 0.5 s at 250 Hz
+  EXPECT_FALSE(run.plans.empty());
+  EXPECT_EQ(run.samples.back().mode, runtime::Mode::approach);
+  EXPECT_LT((run.samples.back().state.body.position - door.task.start.body.position).norm(), 0.2);
+}
+
+TEST(ValveTask, StartFollowsTheWheelAndTheReferenceReachesTheCost) {
+  ValveWorldParams w;
+  w.object.centre = Eigen::Vector3d(0.5, -0.3, 1.2);
+  w.object.spokes = 5;
+  w.object.rim_radius = 0.15;
+  ValveTaskSettings s;
+  s.approach_from = ValveTaskSettings::ApproachFrom::above;
+  runtime::ModeRule<InteractionState> interaction;
+  interaction.max_time = 10.0;
+  ValveTask task = make_valve_task(
+      w, s, [](double t, const InteractionState&) { return 1.0 + t; }, interaction);
+  // From above: the hook starts start_distance over the insertion point, midway hub-rim.
+  const InteractionState& x = task.start;
+  const Eigen::Vector3d hook = x.body.position + x.body.attitude * w.geometry.end_effector();
+  const Eigen::Vector3d offset = hook - w.object.centre;
+  EXPECT_NEAR(offset.z(), s.start_distance, 1e-12);
+  EXPECT_NEAR(std::hypot(offset.x(), offset.y()), 0.5 * (w.object.hub_radius + 0.15), 1e-12);
+  task.cost_for_mode(runtime::Mode::interaction, 3.0, x);  // the interaction begins at 3 s
+  const ValveCost c = task.cost_for_mode(runtime::Mode::interaction, 5.0, x);
+  EXPECT_DOUBLE_EQ(c.term<ObjectCost>().reference, 3.0);
+  EXPECT_DOUBLE_EQ(*task.object_reference, 3.0);
+  ASSERT_TRUE(c.term<DistanceCost>().spokes.has_value());
+  EXPECT_EQ(c.term<DistanceCost>().spokes->count, 5);
+  EXPECT_EQ(c.term<DistanceCost>().spokes->direction, 1);  // o* = 3 ahead of o = 0
+  EXPECT_THROW(make_valve_task(w, s, ValveReference{}, interaction), std::invalid_argument);
+  s.q_v = -1.0;
+  EXPECT_NE(message_of([&] {
+              make_valve_task(w, s, [](double, const InteractionState&) { return 0.0; },
+                              interaction);
+            }).find("q_v"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace amppi
