@@ -1,19 +1,23 @@
 // The examples' command line: --config FILE, --set key=value (repeatable), --output FILE.csv,
-// --realtime, --quiet, --help; and the success summary every example ends with.
+// --realtime, --quiet, --print-config, --help; and the success summary every example ends with.
 #pragma once
 
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <functional>
 #include <ios>
+#include <map>
 #include <iostream>
 #include <new>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <vector>
 
 #include "config.hpp"
+#include "key_meanings.hpp"
 
 namespace amppi::examples {
 
@@ -23,18 +27,23 @@ struct Options {
   std::string output = "";  ///< CSV log; NAME_plans.csv and NAME_meta.json go beside it
   bool realtime = false;
   bool quiet = false;
+  bool print_config = false;  ///< print every key with its default, range and meaning; no run
 };
 
 inline void print_usage(const char* program, const char* what) {
   std::printf(
       "%s: %s\n\n"
       "usage: %s [--config FILE.json] [--set key.path=value]... [--output FILE.csv]\n"
-      "          [--realtime] [--quiet]\n\n"
+      "          [--realtime] [--quiet] [--print-config]\n\n"
       "  --config   scenario file; keys not given keep the paper's values\n"
       "  --set      override one key, e.g. --set solver.rollouts=40 (JSON values)\n"
       "  --output   CSV log (default: NAME.csv in the working directory)\n"
       "  --realtime run on the wall clock with a planner thread (default: simulated clock)\n"
-      "  --quiet    no progress lines\n",
+      "  --quiet    no progress lines\n"
+      "  --print-config\n"
+      "             print every key this example reads, with its default, what it accepts and\n"
+      "             what it means, as a JSON file to edit and pass back with --config (the\n"
+      "             defaults shown follow from --config and --set given with it); no run\n",
       program, what, program);
 }
 
@@ -77,6 +86,8 @@ inline CommandLine parse_arguments(const std::vector<std::string>& args, const s
       o.realtime = true;
     } else if (arg == "--quiet") {
       o.quiet = true;
+    } else if (arg == "--print-config") {
+      o.print_config = true;
     } else {
       throw ConfigError("unknown argument '" + arg + "' (see --help)");
     }
@@ -108,15 +119,128 @@ inline Config load_config(const Options& o) {
   return c;
 }
 
-/// One success criterion of an experiment.
+/// The configuration as --print-config writes it: every key `c` was asked for, nested as the
+/// file takes it, each under a comment with its meaning (key_meaning) and what it accepts, its
+/// value the default (or the value `c` holds, when the file or --set gave one). A default
+/// that follows other keys (KeyMeaning::follows; the plant's door mass follows door.mass)
+/// is written as a comment unless given, so that editing those keys still moves it. The
+/// parser takes comments, so the text is a --config file as it stands.
+inline std::string annotated_config(const Config& c, const std::string& program) {
+  // The keys as a tree, each level in the order its first key was read, so that an object
+  // is written once even when its keys were read apart (task.* before and after solver.*).
+  struct Node {
+    std::vector<std::string> order;  // children, first seen first
+    std::map<std::string, Node> children;
+    const Config::Entry* entry = nullptr;  // a key's leaf
+    std::string key;                       // the dotted key of a leaf
+  };
+  Node root;
+  const auto keys = c.read_keys();
+  for (const auto& [key, entry] : keys) {
+    Node* node = &root;
+    for (std::size_t begin = 0;;) {
+      const auto dot = key.find('.', begin);
+      const std::string part = key.substr(begin, dot - begin);
+      if (!node->children.count(part)) node->order.push_back(part);
+      node = &node->children[part];
+      if (dot == std::string::npos) break;
+      begin = dot + 1;
+    }
+    node->entry = &entry;
+    node->key = key;
+  }
+  // Appended piece by piece: GCC 12's -Wrestrict misfires on chains of std::string + (bug
+  // 105651).
+  std::string out;
+  out += "// ";
+  out += program;
+  out += " --print-config: every key it reads, with its default; edit and pass back\n";
+  out += "// with --config FILE. Keys left out keep their defaults.\n{";
+  const auto new_line = [&out](std::size_t depth) {
+    out += '\n';
+    out.append(2 * depth, ' ');
+  };
+  // Writes node's children at `depth`; returns whether it wrote a value (not only comments).
+  const std::function<bool(const Node&, std::size_t)> write = [&](const Node& node,
+                                                                   std::size_t depth) {
+    bool first = true;
+    std::size_t last_value_end = 0;  // where a ',' before the next entry goes (not in a comment)
+    const auto separate = [&] {
+      if (!first) out.insert(last_value_end, 1, ',');
+    };
+    for (const std::string& name : node.order) {
+      const Node& child = node.children.at(name);
+      if (!child.entry) {
+        separate();
+        new_line(depth);
+        out += '"';
+        out += name;
+        out += "\": {";
+        write(child, depth + 1);
+        new_line(depth);
+        out += '}';
+        first = false;
+        last_value_end = out.size();
+        continue;
+      }
+      const KeyMeaning meaning = key_meaning(child.key);
+      const std::string value =
+          c.value_or(child.key, child.entry->fallback)
+              .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+      const bool commented = !meaning.follows.empty() && !c.given(child.key);
+      if (!commented) separate();
+      new_line(depth);
+      out += "// ";
+      out += meaning.text.empty() ? std::string_view("(no description)") : meaning.text;
+      out += "; ";
+      out += child.entry->accepts;
+      new_line(depth);
+      if (commented) {
+        // A default that follows other keys stays a comment, so that it keeps following them.
+        out += "// default: follows ";
+        out += meaning.follows;
+        out += " (now ";
+        out += value;
+        out += ')';
+        continue;
+      }
+      out += '"';
+      out += name;
+      out += "\": ";
+      out += value;
+      first = false;
+      last_value_end = out.size();
+    }
+    return !first;
+  };
+  write(root, 1);
+  out += "\n}\n";
+  return out;
+}
+
+/// Ends reading the configuration: rejects keys nobody read (ConfigError, with the nearest
+/// key); with --print-config prints annotated_config to stdout and returns true, and the
+/// example exits without running.
+inline bool finish_config(const Config& c, const Options& o, const std::string& program) {
+  c.reject_unknown_keys();
+  if (!o.print_config) return false;
+  std::fputs(annotated_config(c, program).c_str(), stdout);
+  std::fflush(stdout);
+  return true;
+}
+
+/// One success criterion of an experiment (the interaction tasks use amppi::TaskCriterion,
+/// which has the same fields).
 struct Criterion {
-  std::string name;
-  bool passed = false;
-  std::string detail;
+  std::string name;     ///< what is judged
+  bool passed = false;  ///< the verdict
+  std::string detail;   ///< the measured value behind it
 };
 
-/// Prints the criteria; returns the process exit code (0 when all passed).
-inline int report(const std::string& experiment, const std::vector<Criterion>& criteria) {
+/// Prints the criteria (each with name, passed and detail); returns the process exit code (0
+/// when all passed).
+template <class C>
+int report(const std::string& experiment, const std::vector<C>& criteria) {
   bool all = true;
   std::printf("\n%s: summary\n", experiment.c_str());
   for (const auto& c : criteria) {

@@ -3,12 +3,14 @@
 // reject keys nobody asked for (a typo must not silently run the paper's default).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <limits>
+#include <map>
 #include <type_traits>
 #include <set>
 #include <sstream>
@@ -131,6 +133,10 @@ class Config {
   template <class T>
   T get(const std::string& key, T fallback, Range range = {}) {
     used_.insert(key);
+    if (!read_.count(key)) {
+      read_.emplace(key, Entry{nlohmann::json(fallback), accepts<T>(range)});
+      order_.push_back(key);
+    }
     const nlohmann::json* node = find(key);
     if (!node) return fallback;
     T value;
@@ -159,7 +165,9 @@ class Config {
 
   /// A 3-vector, [x, y, z].
   Eigen::Vector3d get_vector3(const std::string& key, const Eigen::Vector3d& fallback) {
+    const bool first = !read_.count(key);
     const auto v = get<std::vector<double>>(key, {fallback.x(), fallback.y(), fallback.z()});
+    if (first) read_[key].accepts = "[x, y, z], numbers";
     if (v.size() != 3) fail(key, std::to_string(v.size()) + " numbers", "[x, y, z]");
     return {v[0], v[1], v[2]};
   }
@@ -167,7 +175,9 @@ class Config {
   /// A sequence of numbers, each in `range`.
   std::vector<double> get_numbers(const std::string& key, std::vector<double> fallback,
                                   Range range = {}) {
+    const bool first = !read_.count(key);
     auto v = get<std::vector<double>>(key, std::move(fallback));
+    if (first) read_[key].accepts = "a list of numbers, each " + accepts<double>(range);
     for (std::size_t i = 0; i < v.size(); ++i) {
       if (!std::isfinite(v[i]) || v[i] < range.min || v[i] > range.max ||
           (range.min_open && v[i] <= range.min)) {
@@ -180,11 +190,15 @@ class Config {
   /// A string that must be one of `choices`; a ConfigError naming the key otherwise.
   std::string get_choice(const std::string& key, const std::string& fallback,
                          std::initializer_list<const char*> choices) {
-    const std::string v = get<std::string>(key, fallback);
     std::string list;
     for (const char* option : choices) {
-      if (v == option) return v;
       list += std::string(list.empty() ? "" : " or ") + "\"" + option + "\"";
+    }
+    const bool first = !read_.count(key);
+    const std::string v = get<std::string>(key, fallback);
+    if (first) read_[key].accepts = list;
+    for (const char* option : choices) {
+      if (v == option) return v;
     }
     fail(key, "\"" + v + "\"", list);
   }
@@ -195,10 +209,84 @@ class Config {
     collect(root_, keys);
     for (const auto& k : keys) {
       if (!used_.count(k)) {
+        const std::string nearest = nearest_key(k);
         throw ConfigError(source_ + ": unknown key '" + k + "'" +
-                          (overridden_.count(k) ? " (from --set)" : ""));
+                          (overridden_.count(k) ? " (from --set)" : "") +
+                          (nearest.empty() ? "" : "; did you mean '" + nearest + "'?") +
+                          " (--print-config lists every key)");
       }
     }
+  }
+
+  /// Every key read so far with the value it had (given, or its default), nested as a file
+  /// takes it: a run's resolved configuration, which --config runs again as it ran.
+  [[nodiscard]] nlohmann::json resolved() const {
+    nlohmann::json out = nlohmann::json::object();
+    for (const auto& key : order_) {
+      nlohmann::json* node = &out;
+      for (const auto& part : split_key(key)) node = &(*node)[part];
+      *node = value_or(key, read_.at(key).fallback);
+    }
+    return out;
+  }
+
+  /// Whether the file or --set gave `key` a value.
+  [[nodiscard]] bool given(const std::string& key) const { return find(key) != nullptr; }
+
+  /// The value the file or --set gave `key`, or `fallback` when none did.
+  [[nodiscard]] nlohmann::json value_or(const std::string& key, nlohmann::json fallback) const {
+    const nlohmann::json* node = find(key);
+    return node ? *node : fallback;
+  }
+
+  /// What a key accepts and its default, as get() was asked for it.
+  struct Entry {
+    nlohmann::json fallback;  ///< the default the example passed
+    std::string accepts;      ///< the type and range, or the choices
+  };
+
+  /// Every key get() was asked for so far, in the order asked, with its default and range.
+  [[nodiscard]] std::vector<std::pair<std::string, Entry>> read_keys() const {
+    std::vector<std::pair<std::string, Entry>> out;
+    for (const auto& k : order_) out.emplace_back(k, read_.at(k));
+    return out;
+  }
+
+  /// The key read so far nearest to `key`: the one with the fewest single-character edits, if
+  /// that is at most a third of the key's length (at least 2), or the one whose last level is
+  /// the same; empty if none is close.
+  [[nodiscard]] std::string nearest_key(const std::string& key) const {
+    std::string best;
+    std::size_t best_distance = std::max<std::size_t>(2, key.size() / 3) + 1;
+    for (const auto& k : order_) {
+      const std::size_t d = edit_distance(key, k);
+      if (d < best_distance) {
+        best_distance = d;
+        best = k;
+      }
+    }
+    if (!best.empty()) return best;
+    const auto last = [](const std::string& k) { return k.substr(k.rfind('.') + 1); };
+    for (const auto& k : order_) {
+      if (last(k) == last(key)) return k;
+    }
+    return {};
+  }
+
+  /// Levenshtein distance (insertions, deletions, substitutions).
+  static std::size_t edit_distance(const std::string& a, const std::string& b) {
+    std::vector<std::size_t> row(b.size() + 1);
+    for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+    for (std::size_t i = 1; i <= a.size(); ++i) {
+      std::size_t diagonal = row[0];
+      row[0] = i;
+      for (std::size_t j = 1; j <= b.size(); ++j) {
+        const std::size_t above = row[j];
+        row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+        diagonal = above;
+      }
+    }
+    return row[b.size()];
   }
 
   /// Re-throws a library validation error (std::invalid_argument) with the file and section.
@@ -320,7 +408,8 @@ class Config {
     }
   }
 
-  /// Every leaf key of the tree, dotted; without recursion (depth is bounded when parsing,
+  /// Every leaf key of the tree, dotted (an empty object sets nothing and is not a key:
+  /// --print-config writes one where all its keys are comments); without recursion (depth is bounded when parsing,
   /// but --set could still build a chain of levels).
   static void collect(const nlohmann::json& root, std::vector<std::string>& out) {
     std::vector<std::pair<const nlohmann::json*, std::string>> pending{{&root, ""}};
@@ -331,7 +420,7 @@ class Config {
         for (auto it = node->rbegin(); it != node->rend(); ++it) {
           pending.emplace_back(&*it, prefix.empty() ? it.key() : prefix + "." + it.key());
         }
-      } else if (!prefix.empty()) {
+      } else if (!prefix.empty() && !(node->is_object() && node->empty())) {
         out.push_back(std::move(prefix));
       }
     }
@@ -367,6 +456,22 @@ class Config {
     return static_cast<T>(v);
   }
 
+  /// What get<T> with `range` accepts, in words.
+  template <class T>
+  static std::string accepts(const Range& range) {
+    std::string text = type_name<T>();
+    if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
+      const auto number = [](double v) {
+        std::ostringstream out;
+        out << v;
+        return out.str();
+      };
+      if (std::isfinite(range.min)) text += (range.min_open ? ", > " : ", >= ") + number(range.min);
+      if (std::isfinite(range.max)) text += ", <= " + number(range.max);
+    }
+    return text;
+  }
+
   template <class T>
   static std::string type_name() {
     if constexpr (std::is_same_v<T, bool>) return "boolean";
@@ -380,6 +485,8 @@ class Config {
   nlohmann::json root_ = nlohmann::json::object();
   std::set<std::string> used_;
   std::set<std::string> overridden_;
+  std::map<std::string, Entry> read_;  // every key asked for, with its default and range
+  std::vector<std::string> order_;     // read_'s keys in the order asked
 };
 
 }  // namespace amppi::examples

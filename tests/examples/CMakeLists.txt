@@ -23,6 +23,21 @@ if(AMPPI_BUILD_FUZZERS AND TARGET amppi_examples_common)
   set_tests_properties(examples_config_fuzzer PROPERTIES LABELS fuzz TIMEOUT 600)
 endif()
 
+# --print-config (issue 14): every key each example reads has a meaning, the shipped sample
+# configuration examples/configs/NAME.json is what it prints now, and a short run with that
+# file is byte for byte the run without it. A few seconds each.
+find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(SYSTEM_PYTHON3)
+  foreach(example door valve valve_disturbance free_flight)
+    if(TARGET amppi_${example})
+      add_test(NAME examples_print_config_${example}
+        COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/print_config_test.py
+                $<TARGET_FILE:amppi_${example}> ${PROJECT_SOURCE_DIR} ${example})
+      set_tests_properties(examples_print_config_${example} PROPERTIES TIMEOUT 300)
+    endif()
+  endforeach()
+endif()
+
 # scripts/plot.py's Fig. 9 names its clock and latency model, labels its axes and lines and
 # shades contact (Debian's python3 with matplotlib, as scripts/run_examples.sh runs it).
 find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)

@@ -4,6 +4,7 @@
 #include "cli.hpp"
 #include "config.hpp"
 #include "settings.hpp"
+#include "amppi/tasks/task_defaults.hpp"
 
 #include <gtest/gtest.h>
 
@@ -62,6 +63,99 @@ TEST(Config, UnknownKeysAreRejected) {
   read_solver(c, 2.0, 3.0);
   const std::string m = message_of([&] { c.reject_unknown_keys(); });
   EXPECT_NE(m.find("typo.json: unknown key 'solver.rolouts'"), std::string::npos) << m;
+  EXPECT_NE(m.find("did you mean 'solver.rollouts'?"), std::string::npos) << m;
+}
+
+TEST(Settings, TheExamplesDefaultsAreTheLibrarysTaskDefaults) {
+  // One truth: the keys' defaults are task_solver_config and task_runtime_config.
+  Config c = Config::parse("{}", "<defaults>");
+  const SolverConfig read = read_solver(c, 2.0, 3.0);
+  const SolverConfig library = task_solver_config(2.0, 3.0);
+  EXPECT_EQ(read.rollouts, library.rollouts);
+  EXPECT_EQ(read.iterations, library.iterations);
+  EXPECT_EQ(read.steps, library.steps);
+  EXPECT_EQ(read.dt, library.dt);
+  EXPECT_EQ(read.inverse_temperature, library.inverse_temperature);
+  EXPECT_EQ(read.step_size, library.step_size);
+  EXPECT_EQ(read.caching_fraction, library.caching_fraction);
+  EXPECT_EQ(read.smoothing_window, library.smoothing_window);
+  EXPECT_EQ(read.smoothing_order, library.smoothing_order);
+  EXPECT_EQ(read.noise_std, library.noise_std);
+  EXPECT_EQ(read.input_min, library.input_min);
+  EXPECT_EQ(read.input_max, library.input_max);
+  EXPECT_EQ(read.weighting, library.weighting);
+  const runtime::RuntimeConfig rt = read_runtime(c, false);
+  const runtime::RuntimeConfig rt_library = task_runtime_config();
+  EXPECT_EQ(rt.rates.release, rt_library.rates.release);
+  EXPECT_EQ(rt.rates.controller, rt_library.rates.controller);
+  EXPECT_EQ(rt.rates.plant, rt_library.rates.plant);
+  EXPECT_EQ(rt.latency, rt_library.latency);
+  EXPECT_EQ(rt.fixed_latency, rt_library.fixed_latency);
+  EXPECT_EQ(rt.latency_margin, rt_library.latency_margin);
+  EXPECT_EQ(rt.weight_observer_bandwidth, rt_library.weight_observer_bandwidth);
+  EXPECT_EQ(rt.weight_estimation_gain, rt_library.weight_estimation_gain);
+  EXPECT_EQ(rt.weight_estimation_limit, rt_library.weight_estimation_limit);
+}
+
+TEST(Config, UnknownKeySuggestsTheNearestOnlyWhenItIsNear) {
+  Config c = Config::parse("{}", "near.json");
+  read_runtime(c, false);
+  c.get<double>("door.hinge_friction", 0.05);
+  EXPECT_EQ(c.nearest_key("rates.controler"), "rates.controller");    // one letter
+  EXPECT_EQ(c.nearest_key("door.hinge_fricton"), "door.hinge_friction");
+  EXPECT_EQ(c.nearest_key("valve.hinge_friction"), "door.hinge_friction");  // same last level
+  EXPECT_EQ(c.nearest_key("solver.threads"), "");  // far from anything read here
+  EXPECT_EQ(Config::edit_distance("kitten", "sitting"), 3u);
+  EXPECT_EQ(Config::edit_distance("", "abc"), 3u);
+}
+
+TEST(Config, ReadKeysKeepTheirDefaultsRangesAndChoices) {
+  Config c = Config::parse(R"({"b": 2})", "keys.json");
+  c.get<double>("b", 1.0, positive());
+  c.get<int>("a.count", 3, between(1, 6));
+  c.get_choice("a.side", "left", {"left", "right"});
+  const auto keys = c.read_keys();
+  ASSERT_EQ(keys.size(), 3u);
+  EXPECT_EQ(keys[0].first, "b");  // in the order asked
+  EXPECT_EQ(keys[0].second.fallback, 1.0);
+  EXPECT_EQ(keys[0].second.accepts, "number, > 0");
+  EXPECT_EQ(keys[1].second.accepts, "integer, >= 1, <= 6");
+  EXPECT_EQ(keys[2].second.accepts, "\"left\" or \"right\"");
+}
+
+TEST(PrintConfig, TheAnnotatedFileReadsBackToTheSameValues) {
+  // Every key solver and runtime read, plus a derived default, through --print-config's text
+  // and back: each reads the same value, the derived one stays a comment (so it keeps
+  // following), and a key given on the command line is written out.
+  Config first = Config::parse("{}", "<defaults>");
+  first.set("solver.rollouts=40");
+  const SolverConfig solver = read_solver(first, 2.0, 3.0);
+  const runtime::RuntimeConfig rt = read_runtime(first, false);
+  first.get<double>("plant.am.mass", 4.4, positive());  // follows am.mass: a comment
+  const std::string text = annotated_config(first, "amppi_test");
+  EXPECT_EQ(text.find("(no description)"), std::string::npos) << text;
+  EXPECT_NE(text.find("// default: follows am.mass (now 4.4)"), std::string::npos) << text;
+  EXPECT_NE(text.find("// default: follows the machine's cores"), std::string::npos) << text;
+  EXPECT_NE(text.find("\"rollouts\": 40"), std::string::npos) << text;
+  Config second = Config::parse(text, "printed.json");
+  const SolverConfig solver_again = read_solver(second, 2.0, 3.0);
+  const runtime::RuntimeConfig rt_again = read_runtime(second, false);
+  EXPECT_EQ(second.get<double>("plant.am.mass", 4.5, positive()), 4.5);  // not given: follows
+  EXPECT_NO_THROW(second.reject_unknown_keys());
+  EXPECT_EQ(solver_again.rollouts, 40);
+  EXPECT_EQ(solver_again.iterations, solver.iterations);
+  EXPECT_EQ(solver_again.threads, solver.threads);
+  EXPECT_EQ(solver_again.noise_std, solver.noise_std);
+  EXPECT_EQ(solver_again.inverse_temperature, solver.inverse_temperature);
+  EXPECT_EQ(rt_again.latency, rt.latency);
+  EXPECT_EQ(rt_again.fixed_latency, rt.fixed_latency);
+  EXPECT_EQ(rt_again.weight_observer_bandwidth, rt.weight_observer_bandwidth);
+  EXPECT_EQ(rt_again.rates.controller, rt.rates.controller);
+  // Every key with a fixed default that the second reading was asked for was in the text.
+  for (const auto& [key, entry] : second.read_keys()) {
+    if (!key_meaning(key).follows.empty()) continue;  // a comment: it follows other keys
+    EXPECT_TRUE(second.given(key)) << key;
+  }
 }
 
 TEST(Config, LibraryValidationIsReportedWithTheFile) {
