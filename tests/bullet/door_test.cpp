@@ -1,6 +1,7 @@
 // The door world: hinge limits, friction and damping, the hook pulling the handle open, the
 // contact force's direction and (in a static push) magnitude, the unwanted-contact flag, and
 // placement.
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -315,6 +316,36 @@ TEST(DoorWorld, PlatformTouchingTheDoorIsUnwantedContact) {
   EXPECT_TRUE(unwanted);
   EXPECT_FALSE(hook);
   EXPECT_TRUE(world.state().hook_force.isZero());
+}
+
+TEST(DoorWorld, ClearanceSeesThePlatformComeBeforeItTouches) {
+  DoorWorld world;
+  // As above: the platform backs slowly into the panel.
+  InteractionState x = world.hover_state(0.3);
+  x.body.attitude = bullet_detail::heading_rotation(std::numbers::pi / 2);  // x_B = +y_W
+  x.body.position.y() = 0.3;
+  x.reference.attitude = x.body.attitude;
+  x.reference.position = x.body.position - Eigen::Vector3d(0.0, 0.3, 0.0);
+  world.reset(x);
+  EXPECT_EQ(world.state().unwanted_clearance, InteractionState::kClearanceHorizon);
+  double closest_before_touch = InteractionState::kClearanceHorizon;
+  bool touched = false;
+  for (int i = 0; i < 100 && !touched; ++i) {
+    world.step(Vector6d::Zero(), kDt);
+    const InteractionState& s = world.state();
+    EXPECT_GE(s.unwanted_clearance, 0.0);
+    EXPECT_LE(s.unwanted_clearance, InteractionState::kClearanceHorizon);
+    if (s.unwanted_contact) {
+      touched = true;
+      EXPECT_EQ(s.unwanted_clearance, 0.0) << "step " << i;
+    } else {
+      closest_before_touch = std::min(closest_before_touch, s.unwanted_clearance);
+    }
+  }
+  ASSERT_TRUE(touched);
+  // Some step saw the panel within the horizon before the touch.
+  EXPECT_LT(closest_before_touch, InteractionState::kClearanceHorizon);
+  EXPECT_GT(closest_before_touch, 0.0);
 }
 
 TEST(DoorWorld, PlacementMovesTheWholeScene) {

@@ -127,6 +127,25 @@ TEST(InteractionCosts, FloorAndUnwantedContact) {
   EXPECT_EQ(contact(x), 10.0);
 }
 
+TEST(InteractionCosts, UnwantedContactMarginChargesNearMissesLinearly) {
+  InteractionState x = state();
+  EXPECT_EQ(x.unwanted_clearance, InteractionState::kClearanceHorizon);  // nothing near
+  const UnwantedContactCost touch_only{.weight = 100.0};
+  const UnwantedContactCost with_margin{.weight = 100.0, .margin = 0.005};
+  x.unwanted_clearance = 0.001;
+  EXPECT_EQ(touch_only(x), 0.0);  // the default: a near miss is free, as before
+  EXPECT_NEAR(with_margin(x), 80.0, 1e-9);
+  x.unwanted_clearance = 0.005;
+  EXPECT_EQ(with_margin(x), 0.0);  // at the margin and beyond: nothing
+  x.unwanted_clearance = 0.0;
+  EXPECT_EQ(with_margin(x), 100.0);
+  x.unwanted_clearance = 0.01;
+  x.unwanted_contact = true;  // a touch costs the full weight whatever the gap reads
+  EXPECT_EQ(with_margin(x), 100.0);
+  EXPECT_EQ(touch_only(x), 100.0);
+  EXPECT_EQ(DoorCost{}.term<UnwantedContactCost>().margin, 0.0);
+}
+
 TEST(InteractionCosts, DefaultsAreTableII) {
   const DoorCost door;
   EXPECT_EQ(door.term<PoseCost>().position_weight, 0.0);

@@ -28,6 +28,14 @@ struct InteractionState {
   /// The platform or the rod touched the object, or any part of the AM touched the floor,
   /// during the last step.
   bool unwanted_contact = false;
+  /// The smallest gap between the AM's platform or rod and the object during the last step
+  /// [m]: 0 while they touch; gaps wider than the physics engine's contact threshold
+  /// (kClearanceHorizon) read as that threshold. UnwantedContactCost's margin reads it.
+  double unwanted_clearance = kClearanceHorizon;
+
+  /// How far unwanted_clearance sees: the physics engine reports contact points up to this gap
+  /// (Bullet's default contact breaking threshold) [m].
+  static constexpr double kClearanceHorizon = 0.02;
 
   Eigen::Vector3d end_effector = Eigen::Vector3d::Zero();   ///< r_EE of eq. (19): hook tip, F_W
   Eigen::Vector3d rod_direction = Eigen::Vector3d::UnitX(); ///< unit vector O_B -> hook (x_B), F_W

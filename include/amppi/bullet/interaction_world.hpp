@@ -5,6 +5,7 @@
 // costs of eqs. (18)-(21) read: the hook's contact force, the end-effector, the contact flags.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -153,6 +154,7 @@ class InteractionWorld {
     state_.hook_force.setZero();
     state_.hook_contact = false;
     state_.unwanted_contact = false;
+    state_.unwanted_clearance = State::kClearanceHorizon;
     broken_ = !(x.body.position.allFinite() && x.body.attitude.allFinite() &&
                 x.body.linear_velocity.allFinite() && x.body.angular_velocity.allFinite() &&
                 std::isfinite(x.object_angle) && std::isfinite(x.object_rate));
@@ -239,6 +241,7 @@ class InteractionWorld {
     btVector3 hook_impulse{0.0, 0.0, 0.0};  // on the object, by the hook
     bool hook_contact = false;
     bool unwanted_contact = false;
+    btScalar unwanted_clearance = State::kClearanceHorizon;  // platform or rod to the object
   };
 
   /// All Bullet objects of one world, at stable addresses (Bullet keeps pointers between them).
@@ -317,8 +320,12 @@ class InteractionWorld {
                                        p.m_lateralFrictionDir1 * p.m_appliedImpulseLateral1;
             tally.hook_impulse += am_first ? -on_body0 : on_body0;
             tally.hook_contact = tally.hook_contact || touching;
-          } else if (touching) {
-            tally.unwanted_contact = true;
+          } else {
+            if (touching) tally.unwanted_contact = true;
+            if (other == bullet_detail::kObject) {
+              const btScalar gap = touching ? btScalar(0) : std::max(p.getDistance(), btScalar(0));
+              tally.unwanted_clearance = std::min(tally.unwanted_clearance, gap);
+            }
           }
         }
       }
@@ -337,6 +344,7 @@ class InteractionWorld {
     state_.hook_force = to_eigen(tally.hook_impulse) / duration;
     state_.hook_contact = tally.hook_contact;
     state_.unwanted_contact = tally.unwanted_contact;
+    state_.unwanted_clearance = tally.unwanted_clearance;
     update_geometry();
     if (!state_.all_finite()) break_down();
   }

@@ -210,16 +210,29 @@ struct FloorCost {
 
 /// Unwanted contact (not in the paper; its authors' code charges 100 per step in free flight):
 /// `weight` for every step in which the platform or the rod touched the object, or the AM
-/// touched the floor.
+/// touched the floor; with a `margin`, also weight (1 - g / margin) for a step in which the
+/// platform or the rod came within g < margin of the object without touching it.
+///
+/// Why a margin: the plant never runs exactly the rollout that chose the plan (latency, the
+/// hold window, sensing noise, a model that is not exact), and a plan whose rod passes 1 mm
+/// over the door's bar touches it in the plant a few times in a hundred: the charge of a
+/// touch alone cannot tell a rollout that kept 1 mm from one that kept 1 cm (docs/tuning.md).
+/// The margin is capped at InteractionState::kClearanceHorizon, as far as the physics engine
+/// reports gaps. Default 0: a touch alone counts.
 struct UnwantedContactCost {
   /// Its name in a TermCost.
   static constexpr std::string_view name = "contact";
   double weight = 10.0;  ///< cost of a step with unwanted contact
+  double margin = 0.0;   ///< gap to the object below which a near miss is charged [m]
 
-  /// `weight` if x.unwanted_contact, else 0.
+  /// `weight` if x.unwanted_contact; else the near-miss charge from x.unwanted_clearance.
   template <class State>
   double operator()(const State& x) const {
-    return x.unwanted_contact ? weight : 0.0;
+    if (x.unwanted_contact) return weight;
+    if (margin > 0.0 && x.unwanted_clearance < margin) {
+      return weight * (1.0 - x.unwanted_clearance / margin);
+    }
+    return 0.0;
   }
 };
 
