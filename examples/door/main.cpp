@@ -101,6 +101,8 @@ DoorScenario make_scenario(Config& c) {
   t.q_or = c.get<double>("weights.door.Q_or", t.q_or, non_negative());
   t.q_tilt = c.get<double>("weights.door.Q_tilt", t.q_tilt, non_negative());
   t.q_contact = c.get<double>("weights.door.Q_contact", t.q_contact, non_negative());
+  t.contact_margin = c.get<double>("weights.door.contact_margin", t.contact_margin,
+                                   between(0.0, InteractionState::kClearanceHorizon));
   t.q_pull = c.get<double>("weights.door.Q_pull", t.q_pull, non_negative());
   t.pull_max_force = c.get<double>("weights.door.pull_max_force", t.pull_max_force, positive());
   t.pull_band = c.get<double>("weights.door.pull_band_deg", 6.0, positive()) * kDeg;

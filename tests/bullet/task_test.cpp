@@ -56,6 +56,7 @@ TEST(DoorTask, StartAndWaypointsFollowTheDoorsGeometry) {
 TEST(DoorTask, SettingsReachTheCostTerms) {
   DoorTaskSettings s;
   s.q_o = 70.0;
+  s.contact_margin = 0.004;
   s.q_pull = 0.0;
   s.distance_reference = DoorParams::DistanceReference::bar_axis;
   DoorTask door = make_door_task(DoorWorldParams{}, s);
@@ -63,6 +64,7 @@ TEST(DoorTask, SettingsReachTheCostTerms) {
   EXPECT_EQ(c.term<ObjectCost>().weight, 70.0);
   EXPECT_EQ(c.term<ObjectCost>().shape, ObjectCost::Shape::absolute);
   EXPECT_EQ(c.term<UnwantedContactCost>().weight, 100.0);
+  EXPECT_EQ(c.term<UnwantedContactCost>().margin, 0.004);
   EXPECT_EQ(c.term<PullCost>().weight, 0.0);
   EXPECT_EQ(c.term<DistanceCost>().threshold, 0.03);  // Table II's d_min to the bar's axis
   EXPECT_EQ(c.term<TiltCost>().weight, 50.0);

@@ -30,7 +30,10 @@ struct InteractionState {
   bool unwanted_contact = false;
   /// The smallest gap between the AM's platform or rod and the object during the last step
   /// [m]: 0 while they touch; gaps wider than the physics engine's contact threshold
-  /// (kClearanceHorizon) read as that threshold. UnwantedContactCost's margin reads it.
+  /// (kClearanceHorizon) read as that threshold. Bullet reports a gap only for the contact
+  /// points it keeps, and a pair's points appear at a touch: a probe that held the parts
+  /// apart read no gap before the first touch, so this reads gaps mostly in the steps around
+  /// a touch. UnwantedContactCost's margin reads it.
   double unwanted_clearance = kClearanceHorizon;
 
   /// How far unwanted_clearance sees: the physics engine reports contact points up to this gap

@@ -43,6 +43,7 @@ struct DoorTaskSettings {
   double q_or = 100.0;           ///< Q_or of eq. (21) (Table II)
   double q_tilt = 50.0;          ///< TiltCost: keeps the platform upright [1/rad^2]
   double q_contact = 100.0;      ///< UnwantedContactCost per step, in every mode
+  double contact_margin = 0.005; ///< UnwantedContactCost::margin [m]
   double q_pull = 10.0;          ///< PullCost::weight: pulling before the hinge gives [1/N]
   double pull_max_force = 10.0;  ///< PullCost::max_force [N]
   double pull_band = 6.0 * (std::numbers::pi / 180.0);  ///< PullCost::band (6 deg) [rad]
@@ -78,7 +79,7 @@ struct DoorTaskSettings {
          {std::pair{"q_pos", q_pos}, std::pair{"q_att", q_att}, std::pair{"q_o", q_o},
           std::pair{"q_d", q_d}, std::pair{"q_f", q_f}, std::pair{"q_or", q_or},
           std::pair{"q_tilt", q_tilt}, std::pair{"q_contact", q_contact},
-          std::pair{"q_pull", q_pull},
+          std::pair{"contact_margin", contact_margin}, std::pair{"q_pull", q_pull},
           std::pair{"hook_above_handle", hook_above_handle},
           std::pair{"hook_below_handle_top", hook_below_handle_top},
           std::pair{"approach_hook_weight", approach_hook_weight}}) {
@@ -88,6 +89,11 @@ struct DoorTaskSettings {
     }
     if (d_min && !(std::isfinite(*d_min) && *d_min >= 0.0)) {
       detail::fail_parameter(owner, "d_min", detail::to_text(*d_min), "finite and >= 0");
+    }
+    if (contact_margin > InteractionState::kClearanceHorizon) {
+      detail::fail_parameter(owner, "contact_margin", detail::to_text(contact_margin),
+                             "<= InteractionState::kClearanceHorizon = " +
+                                 detail::to_text(InteractionState::kClearanceHorizon));
     }
     for (const auto& [field, value] :
          {std::pair{"pull_max_force", pull_max_force}, std::pair{"pull_band", pull_band},
@@ -167,6 +173,7 @@ inline DoorTask make_door_task(DoorWorldParams world, const DoorTaskSettings& s 
   interaction.term<OrthogonalityCost>().weight = s.q_or;
   interaction.term<TiltCost>().weight = s.q_tilt;
   interaction.term<UnwantedContactCost>().weight = s.q_contact;
+  interaction.term<UnwantedContactCost>().margin = s.contact_margin;
   auto& pull = interaction.term<PullCost>();
   pull.weight = s.q_pull;
   pull.max_force = s.pull_max_force;
