@@ -298,14 +298,21 @@ TEST(DoorWorld, StaticPushOnThePanelReportsTheAppliedForce) {
   EXPECT_LT((force - spring).norm(), 0.01 * spring.norm());
 }
 
-TEST(DoorWorld, PlatformTouchingTheDoorIsUnwantedContact) {
-  DoorWorld world;
-  // Turned around (the rod points away) and flying backwards into the panel.
+/// The AM turned around (the rod pointing away from the door), its reference 0.3 m behind it:
+/// it backs its platform into the panel.
+InteractionState backing_into_the_panel(const DoorWorld& world) {
   InteractionState x = world.hover_state(0.3);
   x.body.attitude = bullet_detail::heading_rotation(std::numbers::pi / 2);  // x_B = +y_W
   x.body.position.y() = 0.3;
   x.reference.attitude = x.body.attitude;
   x.reference.position = x.body.position - Eigen::Vector3d(0.0, 0.3, 0.0);
+  return x;
+}
+
+TEST(DoorWorld, PlatformTouchingTheDoorIsUnwantedContact) {
+  DoorWorld world;
+  // Turned around (the rod points away) and flying backwards into the panel.
+  const InteractionState x = backing_into_the_panel(world);
   world.reset(x);
   bool unwanted = false, hook = false;
   for (int i = 0; i < 100; ++i) {
@@ -320,12 +327,7 @@ TEST(DoorWorld, PlatformTouchingTheDoorIsUnwantedContact) {
 
 TEST(DoorWorld, ClearanceIsZeroAtATouchAndWithinTheHorizon) {
   DoorWorld world;
-  // As above: the platform backs slowly into the panel.
-  InteractionState x = world.hover_state(0.3);
-  x.body.attitude = bullet_detail::heading_rotation(std::numbers::pi / 2);  // x_B = +y_W
-  x.body.position.y() = 0.3;
-  x.reference.attitude = x.body.attitude;
-  x.reference.position = x.body.position - Eigen::Vector3d(0.0, 0.3, 0.0);
+  const InteractionState x = backing_into_the_panel(world);
   world.reset(x);
   EXPECT_EQ(world.state().unwanted_clearance, InteractionState::kClearanceHorizon);
   double closest_before_touch = InteractionState::kClearanceHorizon;

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "amppi/tasks/door_task.hpp"
+#include "amppi/tasks/task_defaults.hpp"
 #include "amppi/tasks/valve_task.hpp"
 
 namespace amppi {
@@ -113,15 +114,8 @@ TEST(DoorTask, RunsEndToEndThroughRunTask) {
   // A short run on the simulated clock: the approach begins from the derived start, and the
   // run's record has every controller period.
   DoorTask door = make_door_task(DoorWorldParams{});
-  SolverConfig solver;
-  solver.rollouts = 20;
+  SolverConfig solver = task_solver_config(2.0, 3.0);
   solver.iterations = 2;
-  solver.steps = 66;
-  solver.dt = 0.015;
-  solver.threads = 1;
-  solver.noise_std = Vector6d::Constant(0.5);
-  solver.input_min = -Vector6d::Constant(2.0);
-  solver.input_max = Vector6d::Constant(2.0);
   runtime::RuntimeConfig rt;
   rt.duration = 0.5;
   int ticks = 0;

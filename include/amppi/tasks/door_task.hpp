@@ -83,13 +83,9 @@ struct DoorTaskSettings {
           std::pair{"hook_above_handle", hook_above_handle},
           std::pair{"hook_below_handle_top", hook_below_handle_top},
           std::pair{"approach_hook_weight", approach_hook_weight}}) {
-      if (!(std::isfinite(value) && value >= 0.0)) {
-        detail::fail_parameter(owner, field, detail::to_text(value), "finite and >= 0");
-      }
+      detail::require_non_negative(owner, field, value);
     }
-    if (d_min && !(std::isfinite(*d_min) && *d_min >= 0.0)) {
-      detail::fail_parameter(owner, "d_min", detail::to_text(*d_min), "finite and >= 0");
-    }
+    if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
     if (contact_margin > InteractionState::kClearanceHorizon) {
       detail::fail_parameter(owner, "contact_margin", detail::to_text(contact_margin),
                              "<= InteractionState::kClearanceHorizon = " +

@@ -80,13 +80,9 @@ struct ValveTaskSettings {
           std::pair{"q_d", q_d}, std::pair{"q_v", q_v}, std::pair{"q_f", q_f},
           std::pair{"q_contact", q_contact}, std::pair{"q_pull", q_pull},
           std::pair{"spoke_clearance", spoke_clearance}}) {
-      if (!(std::isfinite(value) && value >= 0.0)) {
-        detail::fail_parameter(owner, field, detail::to_text(value), "finite and >= 0");
-      }
+      detail::require_non_negative(owner, field, value);
     }
-    if (d_min && !(std::isfinite(*d_min) && *d_min >= 0.0)) {
-      detail::fail_parameter(owner, "d_min", detail::to_text(*d_min), "finite and >= 0");
-    }
+    if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
     if (insert_radius) detail::require_positive(owner, "insert_radius", *insert_radius);
     for (const auto& [field, value] :
          {std::pair{"hook_height", hook_height}, std::pair{"insert_depth", insert_depth}}) {

@@ -35,6 +35,10 @@ inline void require_positive(const std::string& owner, const std::string& field,
   if (!(std::isfinite(v) && v > 0.0)) fail_parameter(owner, field, to_text(v), "finite and > 0");
 }
 
+inline void require_non_negative(const std::string& owner, const std::string& field, double v) {
+  if (!(std::isfinite(v) && v >= 0.0)) fail_parameter(owner, field, to_text(v), "finite and >= 0");
+}
+
 template <class Derived>
 void require_finite(const std::string& owner, const std::string& field,
                     const Eigen::MatrixBase<Derived>& m) {
