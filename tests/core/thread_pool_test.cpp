@@ -1,14 +1,20 @@
 // Tests of the solver's thread pool: every index once, every worker once, home ranges kept,
-// exceptions carried to the caller.
+// exceptions carried to the caller, no call waiting for a worker that is not running.
 #include "amppi/core/thread_pool.hpp"
 
 #include <gtest/gtest.h>
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <stdexcept>
 #include <thread>
 #include <vector>
+
+#if defined(__linux__)
+#include <pthread.h>
+#include <signal.h>
+#endif
 
 namespace amppi {
 namespace {
@@ -122,6 +128,64 @@ TEST(ThreadPool, IdleWorkersTakeWhatIsLeftOfASlowWorkersRange) {
   for (std::size_t b = 0; b < n / 2; ++b) EXPECT_EQ(owner[b], 0) << b;
   for (std::size_t b = n / 2 + 1; b < n; ++b) EXPECT_EQ(owner[b], 0) << b;  // taken over
 }
+
+#if defined(__linux__)
+// A worker held in a signal handler stands for one the operating system does not run (another
+// process has its core): calls must still finish, every chunk done by the caller, and the held
+// worker must join later calls once it runs again, never running a call that is over.
+std::atomic<bool> g_hold_worker{false};
+std::atomic<bool> g_worker_held{false};
+void hold_in_handler(int) {
+  g_worker_held.store(true);
+  while (g_hold_worker.load()) {
+  }
+  g_worker_held.store(false);
+}
+
+TEST(ThreadPool, NoCallWaitsForAWorkerThatIsNotRunning) {
+  ThreadPool pool(2);
+  std::array<pthread_t, 2> thread{};
+  pool.for_each_worker([&](int w) { thread[static_cast<std::size_t>(w)] = pthread_self(); });
+  struct sigaction action {};
+  action.sa_handler = hold_in_handler;
+  sigemptyset(&action.sa_mask);
+  struct sigaction previous {};
+  ASSERT_EQ(sigaction(SIGUSR1, &action, &previous), 0);
+  g_hold_worker.store(true);
+  ASSERT_EQ(pthread_kill(thread[1], SIGUSR1), 0);
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!g_worker_held.load() && std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::yield();
+  }
+  if (!g_worker_held.load()) {  // the signal never ran (a sanitizer may defer it)
+    g_hold_worker.store(false);
+    sigaction(SIGUSR1, &previous, nullptr);
+    GTEST_SKIP() << "the worker could not be held";
+  }
+  constexpr std::size_t n = 64;
+  for (int call = 0; call < 20; ++call) {
+    std::vector<int> owner(n, -1);
+    pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) { owner[b] = w; });
+    for (std::size_t b = 0; b < n; ++b) ASSERT_EQ(owner[b], 0) << "call " << call << ", chunk " << b;
+  }
+  g_hold_worker.store(false);
+  while (g_worker_held.load()) std::this_thread::yield();
+  // Released, the worker finds the calls it missed over and takes part in the next ones.
+  std::atomic<int> by_worker_1{0};
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (by_worker_1.load() == 0 && std::chrono::steady_clock::now() < deadline) {
+    std::vector<int> count(n, 0);
+    pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) {
+      ++count[b];
+      if (w == 1) by_worker_1.fetch_add(1);
+      std::this_thread::yield();
+    });
+    for (std::size_t b = 0; b < n; ++b) ASSERT_EQ(count[b], 1) << b;
+  }
+  EXPECT_GT(by_worker_1.load(), 0);
+  sigaction(SIGUSR1, &previous, nullptr);
+}
+#endif
 
 TEST(ThreadPool, RejectsZeroWorkers) { EXPECT_THROW(ThreadPool(0), std::invalid_argument); }
 

@@ -138,9 +138,8 @@ class Solver {
     cache_costs_.assign(cache_size_, 0.0);
     // Summation blocks depend on K only (never on the thread count): at most ~64 of them.
     block_size_ = std::max<std::size_t>(1, rollouts_ / 64);
-    block_owner_.assign((rollouts_ + block_size_ - 1) / block_size_, 0);
-    partial_.assign(block_owner_.size() * steps_, default_input_);
-    block_sums_.assign(block_owner_.size(), BlockSums{});
+    partial_.assign(block_count() * steps_, default_input_);
+    block_sums_.assign(block_count(), BlockSums{});
     rollout_states_.reserve(steps_ + 1);
     stats_.reserve(static_cast<std::size_t>(config_.iterations));
 
@@ -286,6 +285,14 @@ class Solver {
     cache_costs_known_ = false;
   }
 
+  /// Calls fn(thread) once on each of the solver's threads (SolverConfig::threads of them; the
+  /// calling thread is thread 0), concurrently, and returns when all have: for what must run on
+  /// the thread itself, such as lowering its scheduling priority. Not during an update.
+  template <class F>
+  void for_each_thread(F&& fn) {
+    pool_.for_each_worker(std::forward<F>(fn));
+  }
+
   /// Forgets the warm start: the next update starts from default_input everywhere.
   void reset() {
     has_mean_ = false;
@@ -388,7 +395,6 @@ class Solver {
     // phase, and update_mean finds each block's samples in the cache of the worker that drew it.
     pool_.parallel_for(rollouts_, block_size_, [&](int w, std::size_t begin, std::size_t end) {
       Worker& worker = workers_[static_cast<std::size_t>(w)];
-      block_owner_[begin / block_size_] = w;
       if constexpr (has_batch) worker.batch.pending.clear();  // none left by an exception
       for (std::size_t k = begin; k < end; ++k) {
         Input* u = samples_.data() + k * steps_;
@@ -457,21 +463,27 @@ class Solver {
     return cost;
   }
 
-  /// Calls fn(b) for every summation block: each on the worker that drew it, or all on the
-  /// caller when K is too small for a fork to pay. fn(b) writes only block b's results, so the
-  /// outcome never depends on the thread count.
+  /// Calls fn(b) for every summation block, in the pool's home ranges: with nothing stolen in
+  /// the rollouts, block b goes to the worker that drew it (the same split of the same number of
+  /// chunks), so its samples are still in that core's cache; a block whose worker is busy or
+  /// descheduled is taken by another, so no phase waits for one particular thread. All run on
+  /// the caller when K is too small for a fork to pay. fn(b) writes only block b's results, so
+  /// the outcome never depends on the thread count or on who ran a block.
   template <class F>
   void for_each_block(F&& fn) {
-    const std::size_t blocks = block_owner_.size();
+    const std::size_t blocks = block_count();
     if (rollouts_ < kParallelBlocksMin || pool_.size() == 1) {
       for (std::size_t b = 0; b < blocks; ++b) fn(b);
       return;
     }
-    pool_.for_each_worker([&](int w) {
-      for (std::size_t b = 0; b < blocks; ++b) {
-        if (block_owner_[b] == w) fn(b);
-      }
+    pool_.parallel_for(blocks, 1, [&](int, std::size_t begin, std::size_t end) {
+      for (std::size_t b = begin; b < end; ++b) fn(b);
     });
+  }
+
+  /// Number of summation blocks (block_size_ rollouts each, the last maybe fewer).
+  [[nodiscard]] std::size_t block_count() const noexcept {
+    return (rollouts_ + block_size_ - 1) / block_size_;
   }
 
   /// Rolls out the worker's pending rollouts (at most batch_lanes) together in its M::Batch,
@@ -641,13 +653,14 @@ class Solver {
   ///
   /// The sum runs in two passes, each in a fixed order, so the result is the same for any
   /// number of threads: (1) per block of block_size_ rollouts, over its rollouts in order, by the
-  /// worker that drew the block (its K x N samples are still in that core's cache; reading them
-  /// from the other core instead cost as much as the rollouts themselves, and a two-thread update
-  /// of a cheap model was no faster than one); (2) over the blocks in order, on the caller.
+  /// worker that drew the block where it can (see for_each_block: its K x N samples are still in
+  /// that core's cache; reading them from the other core instead cost as much as the rollouts
+  /// themselves, and a two-thread update of a cheap model was no faster than one); (2) over the
+  /// blocks in order, on the caller.
   void update_mean() {
     const double rho = config_.step_size;
     const std::size_t first = hold_steps_;
-    const std::size_t blocks = block_owner_.size();
+    const std::size_t blocks = block_count();
     const double total = weight_total_;
     for_each_block([&](std::size_t b) {
       Input* sum = partial_.data() + b * steps_;
@@ -728,7 +741,6 @@ class Solver {
   std::vector<double> weights_;
   std::vector<std::size_t> order_;
   std::size_t block_size_ = 1;     // rollouts per block (chunk, cost summary, weighted sum)
-  std::vector<int> block_owner_;   // worker that drew each block in this iteration
   std::vector<Input> partial_;     // blocks x N: each block's weighted input sums
   // Per block: finite costs' min, max, sum and count; sum and sum of squares of the weights.
   struct BlockSums {

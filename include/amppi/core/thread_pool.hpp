@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <exception>
 #include <cstddef>
+#include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -22,16 +23,22 @@ namespace amppi {
 ///
 /// `parallel_for(n, chunk, fn)` calls `fn(worker, begin, end)` on disjoint chunks covering
 /// [0, n) and returns when all are done; `for_each_worker(fn)` calls `fn(worker)` once on every
-/// worker, for work that must stay where earlier work left its data.
+/// worker, for work that must run on each thread (setting its scheduling priority, say).
 ///
 /// Scheduling: the chunks are split into one contiguous home range per worker; a worker runs its
 /// own range first, then takes what is left of the others' (so a slow rollout does not stall the
 /// rest). The same n and chunk give each worker the same home range every call, so data a worker
 /// wrote for chunk c in one call is still in its cache when it handles c again (an index handed
 /// to whichever worker is free would move every sample buffer between cores each iteration).
-/// `worker` in [0, size()) indexes per-worker scratch. Workers spin briefly before sleeping, which keeps the fork/join latency at a few
-/// microseconds between the solver's phases without burning a core while the solver is idle.
-/// One parallel_for at a time: the pool is not meant to be shared between callers.
+/// `worker` in [0, size()) indexes per-worker scratch.
+///
+/// No parallel_for waits for a particular worker: it returns when every chunk is done, whoever
+/// did them. A worker the operating system has not run yet (descheduled by another process, or
+/// still waking up) finds its range taken by the others and joins a later call; only a chunk
+/// already started is waited for. So with one core taken by another program, two workers are
+/// never much slower than one. Workers spin briefly before sleeping, which keeps the fork/join
+/// latency at a few microseconds between the solver's phases without burning a core while the
+/// solver is idle. One call at a time: the pool is not meant to be shared between callers.
 class ThreadPool {
  public:
   /// Starts workers - 1 threads. Throws std::invalid_argument if `workers` < 1.
@@ -53,7 +60,7 @@ class ThreadPool {
   ~ThreadPool() {
     {
       std::lock_guard lock(mutex_);
-      stopping_ = true;
+      stopping_.store(true, std::memory_order_relaxed);
       generation_.fetch_add(1, std::memory_order_release);
     }
     wake_.notify_all();
@@ -64,7 +71,9 @@ class ThreadPool {
   [[nodiscard]] int size() const noexcept { return workers_; }
 
   /// Runs fn(worker, begin, end) over [0, n) in chunks of `chunk` indices (the last may be
-  /// shorter). Exceptions thrown by fn are rethrown here (the first one) after all workers stop.
+  /// shorter). Exceptions thrown by fn are rethrown here (the first one) after the chunks already
+  /// started have finished; chunks not started by then are not run. Throws std::length_error for
+  /// more than 2^32 - 1 chunks.
   template <class F>
   void parallel_for(std::size_t n, std::size_t chunk, F&& fn) {
     if (n == 0) return;
@@ -77,7 +86,8 @@ class ThreadPool {
   }
 
   /// Calls fn(worker) exactly once on each worker, concurrently, the caller running worker 0.
-  /// Exceptions are rethrown as by parallel_for.
+  /// Unlike parallel_for this waits for every worker to run. Exceptions are rethrown as by
+  /// parallel_for.
   template <class F>
   void for_each_worker(F&& fn) {
     if (workers_ == 1) {
@@ -94,33 +104,55 @@ class ThreadPool {
     void (*call)(void*, int, std::size_t, std::size_t);
     std::size_t n;
     std::size_t chunk;
-    bool once_per_worker;  // call fn once on each worker instead of handing out chunks
+    bool once_per_worker;  // chunk w runs on worker w: nobody takes another's range
   };
 
+  // One worker's home range of chunk indices [next, end) as tickets (see ticket()); on its own
+  // cache line, since its owner bumps `next` for every chunk.
+  struct alignas(64) HomeRange {
+    std::atomic<std::uint64_t> next{0};
+    std::atomic<std::uint64_t> end{0};
+  };
+
+  // A range's ticket holds the call's generation (high 32 bits) and the next chunk index of the
+  // range (low 32 bits): claiming a chunk is one compare-and-swap that fails for a worker still
+  // holding an earlier call's generation, so a late worker can never run (or even look at) a
+  // call that has returned.
+  static constexpr std::uint64_t kIndexBits = 32;
+  static constexpr std::uint64_t kIndexMask = (std::uint64_t{1} << kIndexBits) - 1;
+  static std::uint64_t ticket(std::uint64_t generation, std::size_t index) noexcept {
+    return (generation << kIndexBits) | static_cast<std::uint64_t>(index);
+  }
+
   void dispatch(const Job& job) {
-    job_ = &job;
     const std::size_t chunks = (job.n + job.chunk - 1) / job.chunk;
-    const auto workers = static_cast<std::size_t>(workers_);
-    for (std::size_t w = 0; w < workers; ++w) {
-      ranges_[w].next.store(w * chunks / workers, std::memory_order_relaxed);
-      ranges_[w].end = (w + 1) * chunks / workers;
+    if (chunks > kIndexMask) {
+      throw std::length_error("amppi::ThreadPool: " + std::to_string(chunks) +
+                              " chunks (at most 2^32 - 1 per call)");
     }
-    busy_.store(workers_ - 1, std::memory_order_relaxed);
+    job_ = job;
+    const auto workers = static_cast<std::size_t>(workers_);
+    const std::uint64_t generation = (generation_.load(std::memory_order_relaxed) + 1) & kIndexMask;
+    undone_.store(chunks, std::memory_order_relaxed);
+    for (std::size_t w = 0; w < workers; ++w) {
+      ranges_[w].end.store(ticket(generation, (w + 1) * chunks / workers),
+                           std::memory_order_relaxed);
+      ranges_[w].next.store(ticket(generation, w * chunks / workers), std::memory_order_release);
+    }
     {
       std::lock_guard lock(mutex_);
       generation_.fetch_add(1, std::memory_order_release);
     }
     wake_.notify_all();
-    run(job, 0);
-    // Join: the helpers finish their last chunk and decrement busy_.
-    for (int spin = 0; busy_.load(std::memory_order_acquire) != 0; ++spin) {
+    run(generation, 0);
+    // Join: wait for the chunks others have started, never for a worker that has not started.
+    for (int spin = 0; undone_.load(std::memory_order_acquire) != 0; ++spin) {
       if (spin < kPauses) {
         cpu_relax();
       } else {
         std::this_thread::yield();
       }
     }
-    job_ = nullptr;
     if (error_) {
       std::exception_ptr e = std::exchange(error_, nullptr);
       std::rethrow_exception(e);
@@ -132,34 +164,63 @@ class ThreadPool {
     (*static_cast<F*>(fn))(worker, begin, end);
   }
 
-  void run(const Job& job, int worker) {
-    if (job.once_per_worker) {
-      try {
-        const auto w = static_cast<std::size_t>(worker);
-        job.call(job.fn, worker, w, w + 1);
-      } catch (...) {
-        std::lock_guard lock(error_mutex_);
-        if (!error_) error_ = std::current_exception();
+  /// Claims the next chunk of range r for `generation`; false when the range is done or belongs
+  /// to another call.
+  bool claim(HomeRange& r, std::uint64_t generation, std::size_t& chunk) {
+    std::uint64_t next = r.next.load(std::memory_order_acquire);
+    for (;;) {
+      if ((next >> kIndexBits) != generation) return false;
+      // `end` was stored before `next` (release/acquire), so it is this call's or a later one's.
+      const std::uint64_t end = r.end.load(std::memory_order_relaxed);
+      if ((end >> kIndexBits) != generation || next >= end) return false;
+      if (r.next.compare_exchange_weak(next, next + 1, std::memory_order_acq_rel,
+                                       std::memory_order_acquire)) {
+        chunk = static_cast<std::size_t>(next & kIndexMask);
+        return true;
       }
-      return;
     }
-    // Own range first, then the others' in turn.
+  }
+
+  /// Runs chunks of the call `generation`: own range first, then the others' in turn.
+  void run(std::uint64_t generation, int worker) {
     const auto workers = static_cast<std::size_t>(workers_);
-    for (std::size_t i = 0; i < workers; ++i) {
-      HomeRange& range = ranges_[(static_cast<std::size_t>(worker) + i) % workers];
-      for (;;) {
-        const std::size_t c = range.next.fetch_add(1, std::memory_order_relaxed);
-        if (c >= range.end) break;
+    const auto self = static_cast<std::size_t>(worker);
+    std::size_t c = 0;
+    // job_ is read only after a successful claim: the call is then live and job_ is its own
+    // (the caller writes the next job only after every chunk is done). A worker that claims
+    // nothing of its own range is in a parallel_for or in a call that is over: in a
+    // for_each_worker its own chunk waits for it alone.
+    bool steal = true;
+    for (std::size_t i = 0; i < workers && steal; ++i) {
+      HomeRange& range = ranges_[(self + i) % workers];
+      while (claim(range, generation, c)) {
+        const Job& job = job_;
+        steal = !job.once_per_worker;
         const std::size_t begin = c * job.chunk;
         try {
           job.call(job.fn, worker, begin, std::min(job.n, begin + job.chunk));
         } catch (...) {
-          std::lock_guard lock(error_mutex_);
-          if (!error_) error_ = std::current_exception();
-          for (std::size_t v = 0; v < workers; ++v) {  // stop handing out work
-            ranges_[v].next.store(ranges_[v].end, std::memory_order_relaxed);
+          {
+            std::lock_guard lock(error_mutex_);
+            if (!error_) error_ = std::current_exception();
           }
-          return;
+          cancel(generation);
+        }
+        undone_.fetch_sub(1, std::memory_order_acq_rel);  // job_ may change from here on
+      }
+    }
+  }
+
+  /// After an exception: the chunks nobody has claimed yet are dropped (counted as done).
+  void cancel(std::uint64_t generation) {
+    for (HomeRange& r : ranges_) {
+      std::uint64_t next = r.next.load(std::memory_order_acquire);
+      const std::uint64_t end = r.end.load(std::memory_order_relaxed);
+      while ((next >> kIndexBits) == generation && next < end) {
+        if (r.next.compare_exchange_weak(next, end, std::memory_order_acq_rel,
+                                         std::memory_order_acquire)) {
+          undone_.fetch_sub(static_cast<std::size_t>(end - next), std::memory_order_acq_rel);
+          break;
         }
       }
     }
@@ -184,9 +245,9 @@ class ThreadPool {
         gen = generation_.load(std::memory_order_acquire);
       }
       seen = gen;
-      if (stopping_) return;
-      run(*job_, worker);
-      busy_.fetch_sub(1, std::memory_order_acq_rel);
+      if (stopping_.load(std::memory_order_relaxed)) return;
+      // A call that is already over fails every claim: the worker then waits for the next.
+      run(gen & kIndexMask, worker);
     }
   }
 
@@ -209,16 +270,10 @@ class ThreadPool {
   std::mutex mutex_;
   std::condition_variable wake_;
   std::atomic<std::uint64_t> generation_{0};
-  // One worker's home range of chunk indices [next, end); on its own cache line, since its
-  // owner bumps `next` for every chunk.
-  struct alignas(64) HomeRange {
-    std::atomic<std::size_t> next{0};
-    std::size_t end = 0;
-  };
   std::vector<HomeRange> ranges_;
-  std::atomic<int> busy_{0};
-  const Job* job_ = nullptr;
-  bool stopping_ = false;
+  std::atomic<std::size_t> undone_{0};  // chunks of the live call not yet finished
+  Job job_{nullptr, nullptr, 0, 1, false};
+  std::atomic<bool> stopping_{false};
   std::mutex error_mutex_;
   std::exception_ptr error_;
 };
