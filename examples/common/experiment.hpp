@@ -187,6 +187,18 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
   meta["amppi_version"] = AMPPI_VERSION;
   meta["commit"] = AMPPI_BUILD_COMMIT;  // git describe --dirty at build time
   meta["config"] = config_json;
+  const runtime::RunSummary& summary = record.summary;
+  meta["run"] = {{"plans", summary.plans},
+                 {"released", summary.released},
+                 {"superseded", summary.superseded},
+                 {"late", summary.late},
+                 {"rejected", summary.rejected}};
+  if (options.realtime) {
+    meta["run"]["control_periods"] = summary.control_periods;
+    meta["run"]["control_overruns"] = summary.control_overruns;
+    meta["run"]["control_skipped"] = summary.control_skipped;
+    meta["run"]["scheduling"] = summary.scheduling;
+  }
   CheckedFile meta_file(detail::sibling(options.output, "_meta.json"));
   meta_file.stream() << meta.dump(2) << "\n";
   meta_file.finish();
@@ -196,6 +208,12 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
               options.realtime ? "in real time" : "simulated", record.summary.plans,
               record.summary.released, record.summary.superseded, record.summary.late,
               record.summary.rejected, options.output.c_str());
+  if (options.realtime) {
+    const int periods = std::max(1, summary.control_periods);
+    std::printf("  real time: %s; %d controller periods, %d overran (%.1f %%), %d skipped\n",
+                summary.scheduling.c_str(), summary.control_periods, summary.control_overruns,
+                100.0 * summary.control_overruns / periods, summary.control_skipped);
+  }
   return record;
 }
 

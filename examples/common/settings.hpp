@@ -112,6 +112,15 @@ inline runtime::RuntimeConfig read_runtime(Config& c, bool realtime = false) {
   if (weight_estimation == "integral") r.weight_estimation_gain = integral_gain;
   r.weight_estimation_limit =
       c.get<double>("controller.weight_estimation_limit", 10.0, non_negative());
+  // --realtime: the controller thread ahead of the planner's (RuntimeConfig::scheduling).
+  const std::string scheduling = c.get_choice("realtime.scheduling", "automatic",
+                                              {"automatic", "realtime", "nice", "none"});
+  r.scheduling = scheduling == "automatic" ? runtime::Scheduling::automatic
+                 : scheduling == "realtime" ? runtime::Scheduling::realtime
+                 : scheduling == "nice"     ? runtime::Scheduling::nice
+                                            : runtime::Scheduling::none;
+  r.realtime_priority = c.get<int>("realtime.priority", 50, between(1, 99));
+  r.planner_nice = c.get<int>("realtime.planner_nice", 10, between(0, 19));
   return r;
 }
 

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -12,6 +13,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "amppi/models/free_flight.hpp"
@@ -187,8 +189,11 @@ TEST(Runtime, RunsInRealTimeWithAConsistentSummary) {
     ++ticks;
   };
   const RunSummary s = runtime.run_realtime();
-  // Every controller period ran, whatever the wall clock did (a late one runs at once).
-  EXPECT_EQ(ticks, 126);  // 0, 4 ms, ..., 500 ms
+  // Every controller period ran or was skipped (a whole period late), whatever the wall clock
+  // did.
+  EXPECT_EQ(s.control_periods, 126);  // 0, 4 ms, ..., 500 ms
+  EXPECT_EQ(ticks + s.control_skipped, 126);
+  EXPECT_LE(s.control_skipped, s.control_overruns);
   EXPECT_TRUE(ticks_in_order);
   EXPECT_NEAR(s.end_time, 0.5, 1e-9);
   EXPECT_EQ(s.optimization_seconds.size(), static_cast<std::size_t>(s.plans));
@@ -203,6 +208,86 @@ TEST(Runtime, RunsInRealTimeWithAConsistentSummary) {
   // (No count of late or rejected plans: on a slow machine the measured latencies, and with
   // them the plans' targets, grow until plans miss their release or outlast their horizon.)
   EXPECT_TRUE(f.plant.body().all_finite());
+}
+
+// A controller period that takes 150 ms (a stall: the process was descheduled, say) leaves the
+// periods it covered skipped, the wrench held, rather than run back to back afterwards. Only
+// lower bounds on the wall clock: a slower machine skips more, never fewer.
+TEST(Runtime, AStalledControllerSkipsTheMissedPeriodsInsteadOfReplayingThem) {
+  Fixture f;
+  RuntimeConfig cfg;
+  cfg.duration = 0.6;
+  FlightRuntime runtime(f.planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+  std::vector<double> times;
+  bool stalled = false;
+  runtime.on_tick = [&](const TickRecord<FreeFlightState>& r) {
+    times.push_back(r.time);
+    if (!stalled && r.time >= 0.2) {
+      stalled = true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(150));
+    }
+  };
+  const RunSummary s = runtime.run_realtime();
+  EXPECT_EQ(s.control_periods, 151);
+  EXPECT_EQ(static_cast<int>(times.size()) + s.control_skipped, 151);
+  EXPECT_GE(s.control_skipped, 30);  // 150 ms of 4 ms periods, less the one run after
+  EXPECT_GE(s.control_overruns, s.control_skipped);
+  double largest_gap = 0.0;
+  for (std::size_t i = 1; i < times.size(); ++i) {
+    largest_gap = std::max(largest_gap, times[i] - times[i - 1]);
+  }
+  EXPECT_GE(largest_gap, 0.12);  // the stall's periods never ran
+  EXPECT_TRUE(f.plant.body().all_finite());
+}
+
+// RuntimeConfig::scheduling: what was asked is what the summary reports and what the threads
+// got; the caller's own scheduling is left as it was.
+TEST(Runtime, RealTimeSchedulingPutsTheControllerAheadAndSaysHow) {
+  Fixture f;
+  SolverConfig two = planner_config();
+  two.threads = 2;
+  Planner<FreeFlightModel, FreeFlightCost> planner(f.model, FreeFlightCost{}, two);
+  RuntimeConfig cfg;
+  cfg.duration = 0.1;
+  cfg.scheduling = Scheduling::none;
+  const int base = this_thread_nice();
+  {
+    FlightRuntime runtime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+    EXPECT_EQ(runtime.run_realtime().scheduling, "unchanged");
+  }
+  cfg.scheduling = Scheduling::automatic;
+  {
+    FlightRuntime runtime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+    const std::string got = runtime.run_realtime().scheduling;
+    const bool fifo = got == "controller SCHED_FIFO 50";
+    EXPECT_TRUE(fifo || got.rfind("planner threads at nice +10 (SCHED_FIFO: ", 0) == 0) << got;
+  }
+#if defined(__linux__)
+  int policy = -1;
+  sched_param param{};
+  ASSERT_EQ(pthread_getschedparam(pthread_self(), &policy, &param), 0);
+  EXPECT_EQ(policy, SCHED_OTHER);  // restored after the run
+#endif
+  cfg.scheduling = Scheduling::nice;
+  cfg.planner_nice = 5;
+  {
+    FlightRuntime runtime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+    EXPECT_EQ(runtime.run_realtime().scheduling, "planner threads at nice +5");
+  }
+#if defined(__linux__)
+  std::vector<int> nice(2, -100);
+  planner.solver().for_each_thread([&](int w) { nice[static_cast<std::size_t>(w)] = this_thread_nice(); });
+  // Worker 1 is the solver's own thread; worker 0 here is this thread, which kept its value.
+  EXPECT_GE(nice[1], std::min(19, base + 5));
+  EXPECT_EQ(nice[0], base);
+#endif
+  cfg.realtime_priority = 0;
+  EXPECT_THROW(FlightRuntime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg),
+               std::invalid_argument);
+  cfg.realtime_priority = 50;
+  cfg.planner_nice = 20;
+  EXPECT_THROW(FlightRuntime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg),
+               std::invalid_argument);
 }
 
 /// FreeFlightCost that throws from its stage cost, or returns NaN, when asked to: a cost that

@@ -6,12 +6,14 @@
 #include <cstdint>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <utility>
 #include <vector>
 
 #include "amppi/control/reference.hpp"
 #include "amppi/control/trajectory.hpp"
 #include "amppi/core/solver.hpp"
+#include "amppi/runtime/scheduling.hpp"
 
 namespace amppi::runtime {
 
@@ -57,13 +59,12 @@ class Planner {
 
   /// One update from x0 at t0, holding the inputs before `release_time` (see Solver::update).
   Plan<M> plan(const State& x0, double t0, double release_time) {
+    std::optional<C> cost;
     {
-      std::lock_guard lock(cost_mutex_);
-      if (pending_cost_) {
-        solver_.set_cost(*pending_cost_);
-        pending_cost_.reset();
-      }
+      std::lock_guard lock(cost_mutex_);  // a move only: the controller calls set_cost
+      cost = std::exchange(pending_cost_, std::nullopt);
     }
+    if (cost) solver_.set_cost(*cost);
     const auto start = std::chrono::steady_clock::now();
     solver_.update(x0, t0, release_time);
     Plan<M> p;
@@ -85,8 +86,10 @@ class Planner {
 
   /// Makes the plan the controller really executes the planner's warm start again, after a
   /// newer plan was discarded as late: the next hold window then matches what runs.
-  void rewind(const Plan<M>& executing) {
-    solver_.warm_start(executing.start_time, executing.inputs);
+  void rewind(const Plan<M>& executing) { rewind(executing.start_time, executing.inputs); }
+  /// The same from the executing plan's start time and inputs.
+  void rewind(double start_time, std::span<const Input> inputs) {
+    solver_.warm_start(start_time, inputs);
   }
 
   /// The underlying MPPI solver.
@@ -98,7 +101,7 @@ class Planner {
 
  private:
   Solver<M, C> solver_;
-  std::mutex cost_mutex_;
+  SharedMutex cost_mutex_;
   std::optional<C> pending_cost_;
 };
 

@@ -13,6 +13,7 @@
 #include <functional>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -26,6 +27,7 @@
 #include "amppi/runtime/mode_machine.hpp"
 #include "amppi/runtime/planner.hpp"
 #include "amppi/runtime/plant.hpp"
+#include "amppi/runtime/scheduling.hpp"
 #include "amppi/runtime/timing.hpp"
 
 namespace amppi::runtime {
@@ -97,6 +99,15 @@ struct RuntimeConfig {
   /// Simulated clock: if set, the latency of plan `sequence` is latency_function(sequence,
   /// measured seconds), whatever `latency` says (to stage a late optimization, say).
   std::function<double(std::uint64_t sequence, double measured_seconds)> latency_function;
+  /// Real time: how the controller thread is put ahead of the planner's (RunSummary::scheduling
+  /// says what was obtained). The solver's workers keep a lower priority after the run: raising
+  /// it back needs privileges.
+  Scheduling scheduling = Scheduling::automatic;
+  int realtime_priority = 50;  ///< SCHED_FIFO priority of the controller thread, 1-99
+  /// Nice value added for the planner thread and the solver's workers when they make way
+  /// (0-19, capped at 19). At +10 a thread gets about a tenth of the CPU time of a thread at
+  /// the controller's nice value that it competes with.
+  int planner_nice = 10;
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
@@ -131,6 +142,9 @@ struct RuntimeConfig {
     check(!(weight_observer_bandwidth > 0.0 && weight_estimation_gain > 0.0),
           "weight_observer_bandwidth", weight_observer_bandwidth,
           "0 while weight_estimation_gain is set (one weight estimate at a time)");
+    check(realtime_priority >= 1 && realtime_priority <= 99, "realtime_priority",
+          realtime_priority, "in [1, 99]");
+    check(planner_nice >= 0 && planner_nice <= 19, "planner_nice", planner_nice, "in [0, 19]");
     for (const auto& d : disturbances) {
       check(std::isfinite(d.start) && std::isfinite(d.end) && d.end > d.start,
             "disturbances.end", d.end, "finite and after its start");
@@ -218,7 +232,18 @@ struct RunSummary {
   std::vector<double> optimization_seconds; ///< per plan, measured
   double max_position_jump = 0.0;           ///< largest reference jump at a release [m]
   double max_attitude_jump = 0.0;           ///< [rad]
-  int control_overruns = 0;                 ///< real time: controller periods started late
+  /// Real time: controller periods due over the run.
+  int control_periods = 0;
+  /// Real time: controller periods that started more than half a period late (skipped ones
+  /// included).
+  int control_overruns = 0;
+  /// Real time: controller periods not run because the next one was already due (after a
+  /// stall the controller runs the newest period, holding its wrench over the ones it missed,
+  /// instead of replaying them back to back). At most a second's worth in a row is skipped.
+  int control_skipped = 0;
+  /// Real time: the scheduling obtained (RuntimeConfig::scheduling), e.g. "controller
+  /// SCHED_FIFO 50" or "planner threads at nice +10 (SCHED_FIFO: Operation not permitted)".
+  std::string scheduling;
 };
 
 /// The cascade of Fig. 2 over a planner model M (whose state holds x_r), a cost C, and a plant
@@ -290,8 +315,11 @@ class Runtime {
     for (std::int64_t tick = 0; tick <= end; ++tick) {
       const double t = static_cast<double>(tick) * h;
       if (in_flight && in_flight_ready <= tick) {
-        finish(std::move(*in_flight), t);
+        if (auto back = finish(std::move(*in_flight), t)) {
+          planner_.rewind(back->start_time, back->inputs);
+        }
         in_flight.reset();
+        deliver_plan_records();
       }
       if (tick % release == 0) release_at(t);
       if (tick % control == 0) {
@@ -337,6 +365,18 @@ class Runtime {
     const std::int64_t control = rates.controller_ticks();
     const std::int64_t release = rates.release_ticks();
     const auto end = static_cast<std::int64_t>(std::llround(config_.duration * rates.plant));
+    const auto max_skipped_in_a_row = static_cast<int>(std::ceil(rates.controller));  // 1 s
+    // The controller ahead of the planner (RuntimeConfig::scheduling); the calling thread's
+    // policy is restored when `realtime` goes out of scope.
+    const Scheduling wanted = config_.scheduling;
+    std::optional<RealtimeThread> realtime;
+    if (wanted == Scheduling::automatic || wanted == Scheduling::realtime) {
+      realtime.emplace(config_.realtime_priority);
+    }
+    const bool lower_planner =
+        wanted == Scheduling::nice || (wanted == Scheduling::automatic && !realtime->active());
+    const int planner_nice = std::min(19, this_thread_nice() + config_.planner_nice);
+    summary_.scheduling = describe_scheduling(realtime ? &*realtime : nullptr, lower_planner);
     const auto start = Clock::now();
     const auto now = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
     std::atomic<bool> running{true};
@@ -344,8 +384,19 @@ class Runtime {
     std::exception_ptr planner_error;  // written by the planner thread, read after the join
     std::thread planner_thread([&] {
       try {
+        if (lower_planner) {
+          std::atomic<bool> all_lowered{true};
+          planner_.solver().for_each_thread([&](int) {
+            if (!lower_this_thread_to_nice(planner_nice)) all_lowered = false;
+          });
+          if (!all_lowered) {
+            std::lock_guard lock(mutex_);
+            summary_.scheduling += " (not every thread could be lowered)";
+          }
+        }
         const double dt = planner_.dt();
         while (running.load()) {
+          // The controller's lock is held for copies only, so it never waits long.
           State x0 = [&] {
             std::lock_guard lock(mutex_);
             return latest_estimate_;
@@ -360,8 +411,12 @@ class Runtime {
           const double target = next_release_at_or_after(wall + predicted_latency(), wall);
           Plan<M> plan = planner_.plan(x0, t0, target);
           remember_latency(plan.optimization_seconds);
-          std::lock_guard lock(mutex_);
-          finish(std::move(plan), now());
+          std::optional<WarmStart> back;
+          {
+            std::lock_guard lock(mutex_);
+            back = finish(std::move(plan), now());  // the plan moved in, its records queued
+          }
+          if (back) planner_.rewind(back->start_time, back->inputs);
         }
       } catch (...) {
         planner_error = std::current_exception();
@@ -370,6 +425,7 @@ class Runtime {
     });
     std::exception_ptr control_error;
     try {
+      int skipped_in_a_row = 0;
       for (std::int64_t tick = 0; tick <= end && !planner_failed.load(); ++tick) {
         std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
                                                   std::chrono::duration<double>(tick * h)));
@@ -377,11 +433,22 @@ class Runtime {
         bool keep_going = true;
         {
           std::lock_guard lock(mutex_);
+          deliver_plan_records();
           if (tick % release == 0) release_at(t);
           if (tick % control == 0) {
-            if (now() - t > 0.5 / rates.controller) ++summary_.control_overruns;
-            keep_going = control_period(t);
-            latest_estimate_ = estimate_;
+            ++summary_.control_periods;
+            const double lateness = now() - t;
+            if (lateness > 0.5 / rates.controller) ++summary_.control_overruns;
+            // A whole period behind, the next period is due already: this one is skipped and
+            // the wrench held, as a real controller's missed period leaves the robot.
+            if (lateness >= 1.0 / rates.controller && skipped_in_a_row < max_skipped_in_a_row) {
+              ++summary_.control_skipped;
+              ++skipped_in_a_row;
+            } else {
+              skipped_in_a_row = 0;
+              keep_going = control_period(t);
+              latest_estimate_ = estimate_;
+            }
           }
         }
         if (!keep_going) break;
@@ -393,6 +460,12 @@ class Runtime {
     }
     running = false;
     planner_thread.join();
+    try {
+      std::lock_guard lock(mutex_);
+      deliver_plan_records();
+    } catch (...) {
+      if (!control_error) control_error = std::current_exception();
+    }
     if (control_error) std::rethrow_exception(control_error);
     if (planner_error) std::rethrow_exception(planner_error);
     summary_.end_time = last_time_;
@@ -410,6 +483,7 @@ class Runtime {
     // exception ended) would be in its future.
     planner_.solver().reset();
     summary_ = {};
+    plan_records_.clear();
     waiting_.clear();
     recent_latencies_.clear();
     executing_ = Plan<M>{};
@@ -531,8 +605,16 @@ class Runtime {
                                     config_.weight_estimation_limit);
   }
 
-  /// A plan became available at `ready`: it waits for its release, or is late.
-  void finish(Plan<M>&& plan, double ready) {
+  /// What the planner's warm start goes back to after a discarded plan (Planner::rewind).
+  struct WarmStart {
+    double start_time = 0.0;
+    std::vector<typename M::Input> inputs;
+  };
+
+  /// A plan became available at `ready`: it waits for its release, or is late. The records for
+  /// on_plan are queued (deliver_plan_records), so that every callback runs on the controller's
+  /// thread; a discarded plan returns the warm start the planner must go back to.
+  std::optional<WarmStart> finish(Plan<M>&& plan, double ready) {
     plan.ready_time = ready;
     ++summary_.plans;
     summary_.optimization_seconds.push_back(plan.optimization_seconds);
@@ -546,23 +628,51 @@ class Runtime {
       record.outcome = late ? PlanOutcome::late : PlanOutcome::rejected;
       ++(late ? summary_.late : summary_.rejected);
       // The controller goes on with the last trajectory; so must the planner's warm start.
-      planner_.rewind(waiting_.empty() ? executing_ : waiting_.back());
-      if (on_plan) on_plan(record);
-      return;
+      const Plan<M>& kept = waiting_.empty() ? executing_ : waiting_.back();
+      plan_records_.push_back(record);
+      return WarmStart{kept.start_time, kept.inputs};
     }
     if (!waiting_.empty() && std::abs(waiting_.back().release_time - plan.release_time) < 1e-9) {
       superseded(waiting_.back());
       waiting_.pop_back();
     }
     waiting_.push_back(std::move(plan));
+    return std::nullopt;
+  }
+
+  /// Calls on_plan for the records finish() queued, in order.
+  void deliver_plan_records() {
+    if (plan_records_.empty()) return;
+    std::vector<PlanRecord> records = std::exchange(plan_records_, {});
+    if (on_plan) {
+      for (const PlanRecord& r : records) on_plan(r);
+    }
+  }
+
+  /// RunSummary::scheduling's text.
+  [[nodiscard]] std::string describe_scheduling(const RealtimeThread* realtime,
+                                                bool lower_planner) const {
+    std::string d;
+    if (realtime && realtime->active()) {
+      d = "controller SCHED_FIFO " + std::to_string(config_.realtime_priority);
+    } else if (lower_planner) {
+      d = "planner threads at nice +" + std::to_string(config_.planner_nice);
+    } else {
+      d = "unchanged";
+    }
+    if (realtime && !realtime->active()) {
+      d += " (SCHED_FIFO: ";
+      d += realtime->why();
+      d += ")";
+    }
+    return d;
   }
 
   void superseded(const Plan<M>& old) {
     ++summary_.superseded;
-    if (on_plan) {
-      on_plan(PlanRecord{old.sequence, old.start_time, old.ready_time, old.release_time,
-                         old.optimization_seconds, old.cost, PlanOutcome::superseded});
-    }
+    plan_records_.push_back(PlanRecord{old.sequence, old.start_time, old.ready_time,
+                                       old.release_time, old.optimization_seconds, old.cost,
+                                       PlanOutcome::superseded});
   }
 
   /// Release time t: the plan waiting for t (if any) replaces the executing one.
@@ -657,7 +767,8 @@ class Runtime {
   Eigen::Vector3d disturbance_ = Eigen::Vector3d::Zero();  // of the last plant tick, F_W
   double last_time_ = 0.0;
   RunSummary summary_;
-  std::mutex mutex_;  // real time: executing_, waiting_, estimates, summary_ between threads
+  std::vector<PlanRecord> plan_records_;  // for on_plan, queued by finish()
+  SharedMutex mutex_;  // real time: executing_, waiting_, estimates, summary_ between threads
   std::mutex latency_mutex_;
   std::deque<double> recent_latencies_;
 };

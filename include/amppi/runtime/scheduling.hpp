@@ -1,0 +1,165 @@
+// Scheduling priority of the runtime's threads: the controller ahead of the planner and the
+// solver's workers, by real-time scheduling where the process may use it, otherwise by a lower
+// priority (a higher nice value) for the planner's threads; and the mutex they share.
+#pragma once
+
+#include <cerrno>
+#include <cstring>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+
+#if defined(__linux__)
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
+
+namespace amppi::runtime {
+
+/// How Runtime::run_realtime orders its threads (RuntimeConfig::scheduling).
+enum class Scheduling {
+  /// SCHED_FIFO for the controller thread where the process may use it; otherwise the planner
+  /// thread and the solver's workers at RuntimeConfig::planner_nice.
+  automatic,
+  realtime,  ///< SCHED_FIFO for the controller only; nothing else if refused
+  nice,      ///< the planner's threads at planner_nice, the controller as it is
+  none,      ///< every thread as it is
+};
+
+/// The calling thread under SCHED_FIFO at `priority` (1-99), remembering how to undo it. On
+/// success `active()` is true and the destructor restores the thread's previous policy; on
+/// failure `why()` says what the system answered (EPERM without CAP_SYS_NICE or an RLIMIT_RTPRIO
+/// allowance, say). Elsewhere than Linux it always fails.
+class RealtimeThread {
+ public:
+  /// Tries SCHED_FIFO at `priority` for the calling thread.
+  explicit RealtimeThread(int priority) {
+#if defined(__linux__)
+    const pthread_t self = pthread_self();
+    if (pthread_getschedparam(self, &previous_policy_, &previous_) != 0) {
+      why_ = "pthread_getschedparam failed";
+      return;
+    }
+    sched_param wanted{};
+    wanted.sched_priority = priority;
+    const int error = pthread_setschedparam(self, SCHED_FIFO, &wanted);
+    if (error == 0) {
+      active_ = true;
+    } else {
+      why_ = std::strerror(error);
+    }
+#else
+    (void)priority;
+    why_ = "real-time scheduling is only implemented on Linux";
+#endif
+  }
+  RealtimeThread(const RealtimeThread&) = delete;
+  RealtimeThread& operator=(const RealtimeThread&) = delete;
+  ~RealtimeThread() {
+#if defined(__linux__)
+    if (active_) pthread_setschedparam(pthread_self(), previous_policy_, &previous_);
+#endif
+  }
+  /// Whether the thread now runs under SCHED_FIFO.
+  [[nodiscard]] bool active() const noexcept { return active_; }
+  /// Why it does not (empty when it does).
+  [[nodiscard]] const std::string& why() const noexcept { return why_; }
+
+ private:
+  bool active_ = false;
+  std::string why_;
+#if defined(__linux__)
+  int previous_policy_ = 0;
+  sched_param previous_{};
+#endif
+};
+
+/// The nice value of the calling thread (Linux schedules threads, not processes; elsewhere 0).
+[[nodiscard]] inline int this_thread_nice() {
+#if defined(__linux__)
+  errno = 0;
+  const int nice = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
+  return errno == 0 ? nice : 0;
+#else
+  return 0;
+#endif
+}
+
+/// Sets the calling thread's nice value to `nice` if that lowers or keeps its priority (any
+/// process may do that; raising it back needs privileges). True when the thread now runs at
+/// `nice` or lower priority.
+inline bool lower_this_thread_to_nice(int nice) {
+#if defined(__linux__)
+  const auto tid = static_cast<id_t>(syscall(SYS_gettid));
+  if (this_thread_nice() >= nice) return true;
+  return setpriority(PRIO_PROCESS, tid, nice) == 0;
+#else
+  (void)nice;
+  return false;
+#endif
+}
+
+/// A mutex with priority inheritance (Linux: PTHREAD_PRIO_INHERIT; elsewhere a std::mutex):
+/// while a real-time controller thread waits for it, the planner thread holding it runs at the
+/// controller's priority, so another process that took the planner's core cannot keep the
+/// controller waiting longer than the planner's copy takes. Measured: beside a compiler job,
+/// a SCHED_FIFO controller sharing a plain std::mutex with the planner lost 8-12 ms every half
+/// second (the planner preempted inside its copy). Lockable, for std::lock_guard.
+class SharedMutex {
+ public:
+  SharedMutex() {
+#if defined(__linux__)
+    pthread_mutexattr_t attr;
+    pthread_mutexattr_init(&attr);
+    pthread_mutexattr_setprotocol(&attr, PTHREAD_PRIO_INHERIT);
+    const int error = pthread_mutex_init(&mutex_, &attr);
+    pthread_mutexattr_destroy(&attr);
+    if (error != 0) throw std::runtime_error("amppi::runtime::SharedMutex: pthread_mutex_init failed");
+#endif
+  }
+  SharedMutex(const SharedMutex&) = delete;
+  SharedMutex& operator=(const SharedMutex&) = delete;
+  ~SharedMutex() {
+#if defined(__linux__)
+    pthread_mutex_destroy(&mutex_);
+#endif
+  }
+  /// Blocks until the mutex is this thread's.
+  void lock() {
+#if defined(__linux__)
+    if (pthread_mutex_lock(&mutex_) != 0) {
+      throw std::runtime_error("amppi::runtime::SharedMutex: pthread_mutex_lock failed");
+    }
+#else
+    mutex_.lock();
+#endif
+  }
+  /// Takes the mutex if it is free.
+  bool try_lock() {
+#if defined(__linux__)
+    return pthread_mutex_trylock(&mutex_) == 0;
+#else
+    return mutex_.try_lock();
+#endif
+  }
+  /// Releases it.
+  void unlock() {
+#if defined(__linux__)
+    pthread_mutex_unlock(&mutex_);
+#else
+    mutex_.unlock();
+#endif
+  }
+
+ private:
+#if defined(__linux__)
+  pthread_mutex_t mutex_;
+#else
+  std::mutex mutex_;
+#endif
+};
+
+}  // namespace amppi::runtime
