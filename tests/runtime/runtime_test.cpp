@@ -253,7 +253,7 @@ TEST(Runtime, RealTimeSchedulingPutsTheControllerAheadAndSaysHow) {
   const int base = this_thread_nice();
   {
     FlightRuntime runtime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
-    EXPECT_EQ(runtime.run_realtime().scheduling, "unchanged");
+    EXPECT_EQ(runtime.run_realtime().scheduling.substr(0, 9), "unchanged");
   }
   cfg.scheduling = Scheduling::automatic;
   {
@@ -272,7 +272,9 @@ TEST(Runtime, RealTimeSchedulingPutsTheControllerAheadAndSaysHow) {
   cfg.planner_nice = 5;
   {
     FlightRuntime runtime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
-    EXPECT_EQ(runtime.run_realtime().scheduling, "planner threads at nice +5");
+    const std::string got = runtime.run_realtime().scheduling;
+    EXPECT_EQ(got.rfind("planner threads at nice +5", 0), 0u) << got;
+    EXPECT_EQ(got.find("autogroup on") != std::string::npos, autogroup_enabled()) << got;
   }
 #if defined(__linux__)
   std::vector<int> nice(2, -100);

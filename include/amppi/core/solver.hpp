@@ -4,11 +4,13 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <span>
 #include <sstream>
@@ -138,6 +140,8 @@ class Solver {
     cache_costs_.assign(cache_size_, 0.0);
     // Summation blocks depend on K only (never on the thread count): at most ~64 of them.
     block_size_ = std::max<std::size_t>(1, rollouts_ / 64);
+    block_owner_.assign(block_count(), 0);
+    block_claimed_ = std::make_unique<BlockClaim[]>(block_count());
     partial_.assign(block_count() * steps_, default_input_);
     block_sums_.assign(block_count(), BlockSums{});
     rollout_states_.reserve(steps_ + 1);
@@ -395,6 +399,7 @@ class Solver {
     // phase, and update_mean finds each block's samples in the cache of the worker that drew it.
     pool_.parallel_for(rollouts_, block_size_, [&](int w, std::size_t begin, std::size_t end) {
       Worker& worker = workers_[static_cast<std::size_t>(w)];
+      block_owner_[begin / block_size_] = w;
       if constexpr (has_batch) worker.batch.pending.clear();  // none left by an exception
       for (std::size_t k = begin; k < end; ++k) {
         Input* u = samples_.data() + k * steps_;
@@ -463,12 +468,12 @@ class Solver {
     return cost;
   }
 
-  /// Calls fn(b) for every summation block, in the pool's home ranges: with nothing stolen in
-  /// the rollouts, block b goes to the worker that drew it (the same split of the same number of
-  /// chunks), so its samples are still in that core's cache; a block whose worker is busy or
-  /// descheduled is taken by another, so no phase waits for one particular thread. All run on
-  /// the caller when K is too small for a fork to pay. fn(b) writes only block b's results, so
-  /// the outcome never depends on the thread count or on who ran a block.
+  /// Calls fn(b) for every summation block: first on the worker that drew it (its samples are
+  /// still in that core's cache), and a block whose worker is busy or descheduled is taken by
+  /// whoever is free (each worker, done with its own blocks, takes the unclaimed rest from the
+  /// back), so no phase waits for one particular thread. All run on the caller when K is too
+  /// small for a fork to pay. fn(b) writes only block b's results, so the outcome never depends
+  /// on the thread count or on who ran a block.
   template <class F>
   void for_each_block(F&& fn) {
     const std::size_t blocks = block_count();
@@ -476,9 +481,24 @@ class Solver {
       for (std::size_t b = 0; b < blocks; ++b) fn(b);
       return;
     }
-    pool_.parallel_for(blocks, 1, [&](int, std::size_t begin, std::size_t end) {
-      for (std::size_t b = begin; b < end; ++b) fn(b);
-    });
+    for (std::size_t b = 0; b < blocks; ++b) {
+      block_claimed_[b].taken.store(false, std::memory_order_relaxed);
+    }
+    const auto claim = [&](std::size_t b) {
+      std::atomic<bool>& taken = block_claimed_[b].taken;
+      return !taken.load(std::memory_order_relaxed) &&
+             !taken.exchange(true, std::memory_order_acq_rel);
+    };
+    // One chunk per worker: chunk c is "the blocks worker c drew", run by c unless it is late.
+    pool_.parallel_for(static_cast<std::size_t>(pool_.size()), 1,
+                       [&](int, std::size_t owner, std::size_t) {
+                         for (std::size_t b = 0; b < blocks; ++b) {
+                           if (block_owner_[b] == static_cast<int>(owner) && claim(b)) fn(b);
+                         }
+                         for (std::size_t b = blocks; b-- > 0;) {
+                           if (claim(b)) fn(b);
+                         }
+                       });
   }
 
   /// Number of summation blocks (block_size_ rollouts each, the last maybe fewer).
@@ -741,6 +761,13 @@ class Solver {
   std::vector<double> weights_;
   std::vector<std::size_t> order_;
   std::size_t block_size_ = 1;     // rollouts per block (chunk, cost summary, weighted sum)
+  std::vector<int> block_owner_;   // worker that drew each block in this iteration
+  // for_each_block's claims, one cache line each, so that two workers claiming blocks do not
+  // share a line.
+  struct alignas(64) BlockClaim {
+    std::atomic<bool> taken{false};
+  };
+  std::unique_ptr<BlockClaim[]> block_claimed_;
   std::vector<Input> partial_;     // blocks x N: each block's weighted input sums
   // Per block: finite costs' min, max, sum and count; sum and sum of squares of the weights.
   struct BlockSums {

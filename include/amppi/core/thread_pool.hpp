@@ -133,7 +133,7 @@ class ThreadPool {
     job_ = job;
     const auto workers = static_cast<std::size_t>(workers_);
     const std::uint64_t generation = (generation_.load(std::memory_order_relaxed) + 1) & kIndexMask;
-    undone_.store(chunks, std::memory_order_relaxed);
+    undone_.store(static_cast<std::uint32_t>(chunks), std::memory_order_relaxed);
     for (std::size_t w = 0; w < workers; ++w) {
       ranges_[w].end.store(ticket(generation, (w + 1) * chunks / workers),
                            std::memory_order_relaxed);
@@ -146,12 +146,15 @@ class ThreadPool {
     wake_.notify_all();
     run(generation, 0);
     // Join: wait for the chunks others have started, never for a worker that has not started.
-    for (int spin = 0; undone_.load(std::memory_order_acquire) != 0; ++spin) {
-      if (spin < kPauses) {
-        cpu_relax();
-      } else {
-        std::this_thread::yield();
-      }
+    // Briefly spinning, then blocked: a worker preempted inside its chunk by another process
+    // can then be run on this core instead of waiting for its time slice behind that process
+    // (whether the kernel moves it is the kernel's choice).
+    for (int spin = 0; spin < kPauses && undone_.load(std::memory_order_acquire) != 0; ++spin) {
+      cpu_relax();
+    }
+    for (std::uint32_t left = undone_.load(std::memory_order_acquire); left != 0;
+         left = undone_.load(std::memory_order_acquire)) {
+      undone_.wait(left, std::memory_order_acquire);
     }
     if (error_) {
       std::exception_ptr e = std::exchange(error_, nullptr);
@@ -191,6 +194,7 @@ class ThreadPool {
     // nothing of its own range is in a parallel_for or in a call that is over: in a
     // for_each_worker its own chunk waits for it alone.
     bool steal = true;
+    std::size_t done = 0;  // chunks this worker finished (the call stays live until counted)
     for (std::size_t i = 0; i < workers && steal; ++i) {
       HomeRange& range = ranges_[(self + i) % workers];
       while (claim(range, generation, c)) {
@@ -206,7 +210,16 @@ class ThreadPool {
           }
           cancel(generation);
         }
-        undone_.fetch_sub(1, std::memory_order_acq_rel);  // job_ may change from here on
+        ++done;
+      }
+    }
+    // Counted once, at the end: a shared counter bumped at every chunk would move its cache
+    // line between the cores that often.
+    if (done > 0) {
+      const auto count = static_cast<std::uint32_t>(done);
+      // job_ may change from here on; the caller may be blocked waiting for the last chunks.
+      if (undone_.fetch_sub(count, std::memory_order_acq_rel) == count && worker != 0) {
+        undone_.notify_one();
       }
     }
   }
@@ -219,7 +232,7 @@ class ThreadPool {
       while ((next >> kIndexBits) == generation && next < end) {
         if (r.next.compare_exchange_weak(next, end, std::memory_order_acq_rel,
                                          std::memory_order_acquire)) {
-          undone_.fetch_sub(static_cast<std::size_t>(end - next), std::memory_order_acq_rel);
+          undone_.fetch_sub(static_cast<std::uint32_t>(end - next), std::memory_order_acq_rel);
           break;
         }
       }
@@ -255,7 +268,7 @@ class ThreadPool {
   // each other that closely, and a sched_yield costs a system call each time), then kYields
   // polls with sched_yield, then sleep on the condition variable.
   static constexpr int kPauses = 1000;
-  static constexpr int kYields = 2000;
+  static constexpr int kYields = 20;
 
   static void cpu_relax() noexcept {
 #if defined(__x86_64__) || defined(__i386__)
@@ -271,7 +284,7 @@ class ThreadPool {
   std::condition_variable wake_;
   std::atomic<std::uint64_t> generation_{0};
   std::vector<HomeRange> ranges_;
-  std::atomic<std::size_t> undone_{0};  // chunks of the live call not yet finished
+  std::atomic<std::uint32_t> undone_{0};  // chunks of the live call not yet finished
   Job job_{nullptr, nullptr, 0, 1, false};
   std::atomic<bool> stopping_{false};
   std::mutex error_mutex_;

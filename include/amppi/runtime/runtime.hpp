@@ -665,6 +665,11 @@ class Runtime {
       d += realtime->why();
       d += ")";
     }
+    if (!(realtime && realtime->active()) && autogroup_enabled()) {
+      // Other sessions' jobs then take their share whatever their nice value (see
+      // autogroup_enabled); the controller has no priority over them.
+      d += "; autogroup on: jobs of other sessions share the CPU whatever their nice value";
+    }
     return d;
   }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <stdexcept>
@@ -98,6 +99,27 @@ inline bool lower_this_thread_to_nice(int nice) {
   return setpriority(PRIO_PROCESS, tid, nice) == 0;
 #else
   (void)nice;
+  return false;
+#endif
+}
+
+/// Whether the kernel's autogroup scheduling is on (Linux, kernel.sched_autogroup_enabled): then
+/// every session (a terminal, a service) is a group with an equal share of the CPU whatever the
+/// nice values inside it, so jobs "at nice 19" started from other sessions compete with the
+/// planner as if they were at nice 0. Measured: the door example beside one busy loop at nice
+/// 0 and two at nice 19, each in a session of its own, got 12.9 s of CPU in 25.7 s and 32 % of
+/// its controller periods overran; with the same loops in its own session, 28.2 s and 4 %.
+/// Remedies: SCHED_FIFO for the controller (RuntimeConfig::scheduling), background jobs in one
+/// session, their group's nice (`echo 19 > /proc/PID/autogroup`), or autogroup off.
+[[nodiscard]] inline bool autogroup_enabled() {
+#if defined(__linux__)
+  FILE* f = std::fopen("/proc/sys/kernel/sched_autogroup_enabled", "r");
+  if (!f) return false;
+  int on = 0;
+  const bool read = std::fscanf(f, "%d", &on) == 1;
+  std::fclose(f);
+  return read && on != 0;
+#else
   return false;
 #endif
 }
