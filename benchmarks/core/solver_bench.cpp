@@ -3,6 +3,7 @@
 #include <benchmark/benchmark.h>
 
 #include "amppi/core/solver.hpp"
+#include "pendulum_once.hpp"
 #include "toy_models.hpp"
 
 namespace {
@@ -47,6 +48,13 @@ void BM_Pendulum(benchmark::State& state) {
   run_updates<Pendulum, SwingUpCost>(state, base_config(1, 0.05, 15),
                                      Eigen::Vector2d(3.14, 0.0));
 }
+/// The same pendulum written once (TemplatedModel, TemplatedCost): rolled out 8 lanes at a time
+/// (batch:1) or as a scalar model (batch:0), with amppi's sin and angle wrap.
+void BM_PendulumOnce(benchmark::State& state) {
+  SolverConfig cfg = base_config(1, 0.05, 15);
+  cfg.use_batch_model = state.range(2) != 0;
+  run_updates<PendulumOnce, SwingUpOnce>(state, cfg, Eigen::Vector2d(3.14, 0.0));
+}
 /// The solver's own cost: sampling, clamping, bookkeeping, weighting and the update.
 void BM_Overhead6D(benchmark::State& state) {
   run_updates<NullModel6, InputCost6>(state, base_config(6, 0.015, 66), 0.0);
@@ -75,6 +83,15 @@ void grid(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_DoubleIntegrator)->Apply(grid);
 BENCHMARK(BM_Pendulum)->Apply(grid);
+BENCHMARK(BM_PendulumOnce)
+    ->Apply([](benchmark::internal::Benchmark* b) {
+      for (int batch : {0, 1}) {
+        for (int threads : {1, 2}) {
+          for (int k : {100, 1000, 10000}) b->Args({k, threads, batch});
+        }
+      }
+      b->ArgNames({"K", "threads", "batch"})->UseRealTime()->Unit(benchmark::kMicrosecond);
+    });
 BENCHMARK(BM_Overhead6D)->Args({1000, 1})->Args({10000, 1})->ArgNames({"K", "threads"})
     ->UseRealTime()->Unit(benchmark::kMicrosecond);
 

@@ -4,6 +4,8 @@ target_include_directories(core_solver_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/
 amppi_add_test(NAME core_rng_test SOURCES rng_test.cpp)
 amppi_add_test(NAME core_savgol_test SOURCES savgol_test.cpp)
 amppi_add_test(NAME core_thread_pool_test SOURCES thread_pool_test.cpp)
+amppi_add_test(NAME core_templated_model_test SOURCES templated_model_test.cpp)
+target_include_directories(core_templated_model_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 
 # A type that is not a Model (or not a Cost for it) fails with a readable one-line message.
 get_target_property(eigen_includes Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)

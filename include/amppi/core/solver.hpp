@@ -138,8 +138,13 @@ class Solver {
     order_.resize(rollouts_);
     cache_inputs_.assign(cache_size_ * steps_, default_input_);
     cache_costs_.assign(cache_size_, 0.0);
-    // Summation blocks depend on K only (never on the thread count): at most ~64 of them.
+    // Summation blocks depend on K and the model only (never on the thread count or
+    // use_batch_model): at most ~64 of them, each a whole number of batches for a BatchModel
+    // (a chunk's last batch is padded with repeats: 1-rollout blocks at K = 100 ran every
+    // 8-lane batch with one real rollout, slower than the scalar model).
     block_size_ = std::max<std::size_t>(1, rollouts_ / 64);
+    constexpr auto lanes = static_cast<std::size_t>(batch_lanes);
+    block_size_ = (block_size_ + lanes - 1) / lanes * lanes;
     block_owner_.assign(block_count(), 0);
     block_claimed_ = std::make_unique<BlockClaim[]>(block_count());
     partial_.assign(block_count() * steps_, default_input_);
