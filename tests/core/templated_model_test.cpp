@@ -21,6 +21,7 @@
 namespace amppi {
 namespace {
 
+using namespace lane_math;
 using testing::PendulumOnce;
 using testing::SwingUpOnce;
 

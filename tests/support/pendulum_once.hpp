@@ -16,8 +16,7 @@ struct PendulumDynamics {
 
   template <class X, class U>
   void step(X& x, const U& u, double dt) const {
-    using amppi::clamp;
-    using amppi::sin;
+    using namespace amppi::lane_math;  // sin, clamp for doubles and for lanes
     const auto torque = clamp(u[0], -2.0, 2.0);
     auto w = x[1] + (3.0 * g / (2.0 * l) * sin(x[0]) + 3.0 / (m * l * l) * torque) * dt;
     w = clamp(w, -max_speed, max_speed);
@@ -30,12 +29,12 @@ struct PendulumDynamics {
 struct SwingUpTerms {
   template <class X, class U>
   auto stage(const X& x, const U& u, double /*t*/) const {
-    const auto th = amppi::wrap_angle(x[0]);
+    const auto th = amppi::lane_math::wrap_angle(x[0]);
     return th * th + 0.1 * x[1] * x[1] + 0.001 * u[0] * u[0];
   }
   template <class X>
   auto terminal(const X& x) const {
-    const auto th = amppi::wrap_angle(x[0]);
+    const auto th = amppi::lane_math::wrap_angle(x[0]);
     return th * th + 0.1 * x[1] * x[1];
   }
 };

@@ -38,12 +38,6 @@ AMPPI_LANES_INLINE Lanes<W> operator/(double a, const Lanes<W>& b) noexcept {
   return Lanes<W>::broadcast(a) / b;
 }
 
-/// min(max(a, lo), hi), as Lanes' clamp: NaN stays NaN.
-AMPPI_LANES_INLINE double clamp(double a, double lo, double hi) noexcept {
-  const double m = a < lo ? lo : a;
-  return hi < m ? hi : m;
-}
-
 namespace lane_math_detail {
 
 /// f applied to every lane of x (to x itself for a double).
@@ -134,6 +128,18 @@ AMPPI_LANES_INLINE T sin_or_cos(const T& x, double quadrant_shift) noexcept {
 
 }  // namespace lane_math_detail
 
+/// The functions of code written once, for a double and for Lanes<W>: bring them in with
+/// `using namespace amppi::lane_math;` in the templated step or cost (a namespace of their own,
+/// so that they never meet std::sin and friends in code that does not ask for them).
+namespace lane_math {
+
+/// min(max(a, lo), hi), as Lanes' own clamp (which argument-dependent lookup finds for
+/// lanes): NaN stays NaN.
+AMPPI_LANES_INLINE double clamp(double a, double lo, double hi) noexcept {
+  const double m = a < lo ? lo : a;
+  return hi < m ? hi : m;
+}
+
 /// sin(x) for a double; within two ulp of std::sin for |x| < 1e6.
 AMPPI_LANES_INLINE double sin(double x) noexcept { return lane_math_detail::sin_or_cos(x, 0.0); }
 /// sin(x), lane by lane, each lane equal to sin(double) of it.
@@ -163,12 +169,12 @@ AMPPI_LANES_INLINE T wrap_angle(const T& a) noexcept {
   return ((shifted - turns * two_pi_high) - turns * two_pi_low) - std::numbers::pi;
 }
 
-/// |x|, for a double or lane by lane.
-AMPPI_LANES_INLINE double abs(double x) noexcept { return x < 0.0 ? -x : x; }
+/// |x| (std::fabs: the sign bit cleared, so |-0| = +0), for a double.
+AMPPI_LANES_INLINE double abs(double x) noexcept { return std::fabs(x); }
 /// |x|, lane by lane.
 template <int W>
 AMPPI_LANES_INLINE Lanes<W> abs(const Lanes<W>& x) noexcept {
-  return lane_math_detail::each(x, [](double v) { return abs(v); });
+  return lane_math_detail::each(x, [](double v) { return std::fabs(v); });
 }
 /// The smaller of a and b (a when either is NaN), for doubles or lane by lane.
 AMPPI_LANES_INLINE double min(double a, double b) noexcept { return b < a ? b : a; }
@@ -185,4 +191,5 @@ AMPPI_LANES_INLINE Lanes<W> max(const Lanes<W>& a, const Lanes<W>& b) noexcept {
   return lane_math_detail::each(a, b, [](double x, double y) { return max(x, y); });
 }
 
+}  // namespace lane_math
 }  // namespace amppi
