@@ -267,6 +267,47 @@ TEST(Solver, CachedRolloutsAreNotSimulatedAgainWithinAnUpdate) {
   EXPECT_EQ(solver.stats()[0].simulated_rollouts, 100);
 }
 
+// SolverConfig::control_cost_lambda: each rollout's cost gets lambda_c sum_i mean_i^T Sigma^-1
+// (u_i - mean_i), the samples themselves unchanged; the same for any thread count; a cached
+// rollout gets the term around the mean of the iteration that reuses it.
+TEST(Solver, ControlCostTermIsAddedAroundTheMeanTheSamplesCameFrom) {
+  SolverConfig cfg = pendulum_config();
+  cfg.rollouts = 600;  // parallel block phases from 512
+  cfg.noise_std = Eigen::VectorXd::Constant(1, 0.8);
+  cfg.default_input = Eigen::VectorXd::Constant(1, 0.5);  // the first mean: 0.5 everywhere
+  SolverConfig with = cfg;
+  with.control_cost_lambda = 2.0;
+  Solver<Pendulum, SwingUpCost> plain(Pendulum{}, SwingUpCost{}, cfg);
+  Solver<Pendulum, SwingUpCost> term(Pendulum{}, SwingUpCost{}, with);
+  const Eigen::Vector2d x0(2.0, 0.0);
+  plain.update(x0, 0.0);
+  term.update(x0, 0.0);
+  for (std::size_t k = 0; k < 600; ++k) {
+    ASSERT_TRUE(std::equal(plain.sample_inputs(k).begin(), plain.sample_inputs(k).end(),
+                           term.sample_inputs(k).begin()));
+    double expected = 0.0;
+    for (const Input1& u : term.sample_inputs(k)) expected += 0.5 / (0.8 * 0.8) * (u[0] - 0.5);
+    EXPECT_NEAR(term.costs()[k] - plain.costs()[k], 2.0 * expected, 1e-9 * (1.0 + plain.costs()[k]))
+        << k;
+  }
+  EXPECT_EQ(term.costs()[0], plain.costs()[0]);  // the noise-free rollout: no noise, no term
+  // Thread counts and the cache (iterations reuse cached rollouts' own costs).
+  with.iterations = 3;
+  with.caching_fraction = 0.2;
+  std::vector<Input1> reference;
+  for (int threads : {1, 2}) {
+    with.threads = threads;
+    Solver<Pendulum, SwingUpCost> solver(Pendulum{}, SwingUpCost{}, with);
+    solver.update(x0, 0.0);
+    solver.update(x0, 0.05);
+    if (threads == 1) {
+      reference = solver.inputs();
+    } else {
+      EXPECT_TRUE(bitwise_equal(solver.inputs(), reference));
+    }
+  }
+}
+
 TEST(Solver, WarmStartShiftsByWholeSteps) {
   SolverConfig cfg = pendulum_config();
   cfg.rollouts = 100;
@@ -425,6 +466,9 @@ INSTANTIATE_TEST_SUITE_P(
     EachField, SolverConfigValidation,
     ::testing::Values(
         InvalidCase{"rollouts", "0", [](SolverConfig& c) { c.rollouts = 0; }},
+        InvalidCase{"control_cost_lambda", "-1", [](SolverConfig& c) { c.control_cost_lambda = -1.0; }},
+        InvalidCase{"control_cost_lambda", "nan",
+                    [](SolverConfig& c) { c.control_cost_lambda = std::nan(""); }},
         InvalidCase{"steps", "0", [](SolverConfig& c) { c.steps = 0; }},
         InvalidCase{"threads", "0", [](SolverConfig& c) { c.threads = 0; }},
         InvalidCase{"iterations", "-1", [](SolverConfig& c) { c.iterations = -1; }},

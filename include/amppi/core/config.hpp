@@ -49,7 +49,11 @@ struct SolverConfig {
   /// How costs become weights; the paper's authors use range_normalized.
   Weighting weighting = Weighting::range_normalized;
   double lambda = 1.0;                ///< For Weighting::fixed_lambda (> 0).
-  double inverse_temperature = 10.0;  ///< h, for Weighting::range_normalized (> 0).
+  /// h, for Weighting::range_normalized (> 0). 20, the paper's authors' value: on gym's
+  /// pendulum swing-up (benchmarks/core/pendulum_quality.cpp, 10 seeds) the median closed loop
+  /// is upright at step 68 with total cost 368, against 103.5 and 507 at the former default of
+  /// 10 (fixed lambda = 1: 70 and 364); on the README's quick start, total cost 90.6 against 104.3.
+  double inverse_temperature = 20.0;
   double target_ess_fraction = 0.1;   ///< For Weighting::adaptive, in (0, 1].
   double ess_tolerance = 0.01;        ///< Adaptive: |ESS/K_finite - target| accepted, in (0, 1).
 
@@ -57,6 +61,13 @@ struct SolverConfig {
   /// average of the samples, less damps the update; more would extrapolate past every sample.
   double step_size = 1.0;
   double caching_fraction = 0.0;  ///< Best fraction of the last iteration kept, in [0, 1).
+  /// The classic MPPI control-cost term (Williams et al.; what pytorch_mppi adds): each
+  /// rollout's cost gets control_cost_lambda sum_i mean_i^T Sigma^-1 (u_i - mean_i) over the
+  /// free steps before the weighting, the mean being the one the samples were drawn around
+  /// (inputs without noise left out). It pulls the weighting towards samples that reduce the
+  /// input; with Weighting::fixed_lambda, set it to lambda for the information-theoretic
+  /// weights. 0: off (>= 0; the paper's authors' solver has no such term).
+  double control_cost_lambda = 0.0;
   /// One rollout of the mean itself in every iteration; needs rollouts >= 2, or nothing would be
   /// sampled.
   bool noise_free_sample = true;
@@ -126,6 +137,8 @@ struct SolverConfig {
     require(step_size > 0.0 && step_size <= 1.0, "step_size", step_size, "in (0, 1]");
     require(caching_fraction >= 0.0 && caching_fraction < 1.0, "caching_fraction",
             caching_fraction, "in [0, 1)");
+    require(std::isfinite(control_cost_lambda) && control_cost_lambda >= 0.0,
+            "control_cost_lambda", control_cost_lambda, "finite and >= 0");
     require(smoothing_order >= 0, "smoothing_order", smoothing_order, ">= 0");
     if (smoothing_window != 0) {
       require(smoothing_window >= 3 && smoothing_window % 2 == 1, "smoothing_window",

@@ -115,6 +115,10 @@ class Solver {
         pool_(config.threads),
         x0_(model.state()) {
     noise_std_ = config_.noise_std;
+    for (Eigen::Index j = 0; j < noise_std_.size(); ++j) {
+      const double sigma = noise_std_[j];
+      inverse_variance_[j] = sigma > 0.0 ? 1.0 / (sigma * sigma) : 0.0;
+    }
     lower_ = config_.input_min.size() ? Input(config_.input_min)
                                       : Input::Constant(-std::numeric_limits<double>::infinity());
     upper_ = config_.input_max.size() ? Input(config_.input_max)
@@ -134,6 +138,7 @@ class Solver {
     smoothed_.assign(steps_, default_input_);
     samples_.assign(rollouts_ * steps_, default_input_);
     costs_.assign(rollouts_, 0.0);
+    if (config_.control_cost_lambda > 0.0) control_terms_.assign(rollouts_, 0.0);
     weights_.assign(rollouts_, 0.0);
     order_.resize(rollouts_);
     cache_inputs_.assign(cache_size_ * steps_, default_input_);
@@ -250,7 +255,8 @@ class Solver {
   /// Replaces cost(); takes effect at the next update.
   void set_cost(const C& cost) { cost_ = cost; }
 
-  /// Costs and normalised weights (summing to 1) of the last iteration's rollouts.
+  /// Costs of the last iteration's rollouts, as the weighting saw them (with
+  /// SolverConfig::control_cost_lambda, the control-cost term included).
   [[nodiscard]] std::span<const double> costs() const noexcept { return costs_; }
   /// Normalised weights of the last iteration's rollouts, indexed as costs().
   [[nodiscard]] std::span<const double> weights() const noexcept { return weights_; }
@@ -417,6 +423,7 @@ class Solver {
           std::copy(mean_.begin(), mean_.begin() + static_cast<std::ptrdiff_t>(hold_steps_), u);
           if (reuse_cached_costs) {
             costs_[k] = cache_costs_[k - cache_begin];
+            if (config_.control_cost_lambda > 0.0) costs_[k] += control_cost(u, k);
             continue;
           }
         } else {
@@ -436,11 +443,30 @@ class Solver {
       if constexpr (has_batch) {
         if (!worker.batch.pending.empty()) simulate_batch(worker);
       }
+      if (config_.control_cost_lambda > 0.0) {
+        for (std::size_t k = std::max(begin, cache_begin); k < end; ++k) {
+          if (reuse_cached_costs && k < cache_end) continue;  // added above
+          costs_[k] += control_cost(samples_.data() + k * steps_, k);
+        }
+      }
       summarize_costs(begin / block_size_);  // while the costs are in this core's cache
     });
     std::size_t simulated = rollouts_;
     if (reuse_cached_costs) simulated -= cache_end - cache_begin;
     return static_cast<int>(simulated);
+  }
+
+  /// SolverConfig::control_cost_lambda's term for the inputs u of rollout k, around the mean
+  /// they were drawn from; remembered per rollout, so that the cache keeps the rollout's own
+  /// cost (refill_cache) and the term follows the mean of the iteration that reuses it.
+  double control_cost(const Input* u, std::size_t k) {
+    double sum = 0.0;
+    for (std::size_t i = hold_steps_; i < steps_; ++i) {
+      sum += (mean_[i].cwiseProduct(inverse_variance_)).dot(u[i] - mean_[i]);
+    }
+    const double term = config_.control_cost_lambda * sum;
+    control_terms_[k] = term;
+    return term;
   }
 
   State* state_record(std::size_t k) {
@@ -726,7 +752,8 @@ class Solver {
       std::copy(samples_.begin() + static_cast<std::ptrdiff_t>(k * steps_),
                 samples_.begin() + static_cast<std::ptrdiff_t>((k + 1) * steps_),
                 cache_inputs_.begin() + static_cast<std::ptrdiff_t>(c * steps_));
-      cache_costs_[c] = costs_[k];
+      // The rollout's own cost: the control-cost term is added anew around the next mean.
+      cache_costs_[c] = config_.control_cost_lambda > 0.0 ? costs_[k] - control_terms_[k] : costs_[k];
     }
     cache_valid_ = true;
     cache_costs_known_ = true;
@@ -746,6 +773,8 @@ class Solver {
   std::vector<Worker> workers_;
 
   Input noise_std_ = Input::Zero();
+  Input inverse_variance_ = Input::Zero();  // 1 / sigma^2 per input, 0 where sigma = 0
+  std::vector<double> control_terms_;       // control_cost_lambda's term per rollout
   Input lower_ = Input::Zero();
   Input upper_ = Input::Zero();
   Input default_input_ = Input::Zero();
