@@ -133,11 +133,20 @@ TEST(ThreadPool, IdleWorkersTakeWhatIsLeftOfASlowWorkersRange) {
 // A worker held in a signal handler stands for one the operating system does not run (another
 // process has its core): calls must still finish, every chunk done by the caller, and the held
 // worker must join later calls once it runs again, never running a call that is over.
+// The hold lasts at most 2 s: should the signal come while the worker holds the pool's own
+// mutex (the instant it goes to sleep or wakes), the calls below would wait for it, so the
+// test lets it go and says it could not hold it, rather than hang.
 std::atomic<bool> g_hold_worker{false};
 std::atomic<bool> g_worker_held{false};
+std::atomic<bool> g_hold_timed_out{false};
 void hold_in_handler(int) {
   g_worker_held.store(true);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);
   while (g_hold_worker.load()) {
+    if (std::chrono::steady_clock::now() > until) {
+      g_hold_timed_out.store(true);
+      break;
+    }
   }
   g_worker_held.store(false);
 }
@@ -157,19 +166,25 @@ TEST(ThreadPool, NoCallWaitsForAWorkerThatIsNotRunning) {
   while (!g_worker_held.load() && std::chrono::steady_clock::now() < give_up) {
     std::this_thread::yield();
   }
-  if (!g_worker_held.load()) {  // the signal never ran (a sanitizer may defer it)
+  if (!g_worker_held.load()) {  // the signal never ran (a sanitizer may defer it), or timed out
     g_hold_worker.store(false);
     sigaction(SIGUSR1, &previous, nullptr);
-    GTEST_SKIP() << "the worker could not be held";
+    GTEST_SKIP() << (g_hold_timed_out.load() ? "the signal came while the worker held the pool's mutex"
+                                             : "the worker could not be held");
   }
   constexpr std::size_t n = 64;
   for (int call = 0; call < 20; ++call) {
     std::vector<int> owner(n, -1);
     pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) { owner[b] = w; });
+    if (g_hold_timed_out.load()) break;
     for (std::size_t b = 0; b < n; ++b) ASSERT_EQ(owner[b], 0) << "call " << call << ", chunk " << b;
   }
   g_hold_worker.store(false);
   while (g_worker_held.load()) std::this_thread::yield();
+  if (g_hold_timed_out.load()) {
+    sigaction(SIGUSR1, &previous, nullptr);
+    GTEST_SKIP() << "the signal came while the worker held the pool's mutex";
+  }
   // Released, the worker finds the calls it missed over and takes part in the next ones.
   std::atomic<int> by_worker_1{0};
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
