@@ -16,7 +16,8 @@ struct PendulumDynamics {
 
   template <class X, class U>
   void step(X& x, const U& u, double dt) const {
-    using namespace amppi::lane_math;  // sin, clamp for doubles and for lanes
+    using amppi::lane_math::clamp;  // for doubles and for lanes
+    using amppi::lane_math::sin;
     const auto torque = clamp(u[0], -2.0, 2.0);
     auto w = x[1] + (3.0 * g / (2.0 * l) * sin(x[0]) + 3.0 / (m * l * l) * torque) * dt;
     w = clamp(w, -max_speed, max_speed);

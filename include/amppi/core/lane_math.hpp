@@ -128,9 +128,11 @@ AMPPI_LANES_INLINE T sin_or_cos(const T& x, double quadrant_shift) noexcept {
 
 }  // namespace lane_math_detail
 
-/// The functions of code written once, for a double and for Lanes<W>: bring them in with
-/// `using namespace amppi::lane_math;` in the templated step or cost (a namespace of their own,
-/// so that they never meet std::sin and friends in code that does not ask for them).
+/// The functions of code written once, for a double and for Lanes<W>: bring each in with a
+/// using-declaration in the templated step or cost (`using amppi::lane_math::sin;`), which also
+/// hides the C library's ::sin there; a using-directive at global scope would make a call with
+/// a double ambiguous. A namespace of their own, so that they never meet std::sin and friends
+/// in code that does not ask for them.
 namespace lane_math {
 
 /// min(max(a, lo), hi), as Lanes' own clamp (which argument-dependent lookup finds for

@@ -20,7 +20,7 @@ namespace amppi {
 /// - `static constexpr int state_size, input_size;`
 /// - `template <class X, class U> void step(X& x, const U& u, double dt) const;` x[i] and u[j]
 ///   are double (X, U the Eigen state and input vectors) or Lanes<W> (std::arrays of them).
-///   Write it with `auto` and amppi's math (`using namespace amppi::lane_math;`: sin, cos,
+///   Write it with `auto` and amppi's math (`using amppi::lane_math::sin;` and likewise cos,
 ///   clamp, min, max, abs, wrap_angle): no branch on a state or input value, no std::sin.
 template <class D>
 concept TemplatedDynamics = requires {
