@@ -25,7 +25,9 @@ using namespace lane_math;
 using testing::PendulumOnce;
 using testing::SwingUpOnce;
 
-bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+bool same_bits(double a, double b) {
+  return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+}
 
 std::vector<double> test_angles() {
   std::vector<double> xs;

@@ -753,7 +753,8 @@ class Solver {
                 samples_.begin() + static_cast<std::ptrdiff_t>((k + 1) * steps_),
                 cache_inputs_.begin() + static_cast<std::ptrdiff_t>(c * steps_));
       // The rollout's own cost: the control-cost term is added anew around the next mean.
-      cache_costs_[c] = config_.control_cost_lambda > 0.0 ? costs_[k] - control_terms_[k] : costs_[k];
+      cache_costs_[c] =
+          config_.control_cost_lambda > 0.0 ? costs_[k] - control_terms_[k] : costs_[k];
     }
     cache_valid_ = true;
     cache_costs_known_ = true;

@@ -69,7 +69,9 @@ class TemplatedModel {
     explicit Batch(const TemplatedModel& model) : dynamics_(model.dynamics_) {}
     /// Every lane starts at x.
     void reset(const State& x) {
-      for (std::size_t i = 0; i < state_size; ++i) x_[i] = Lanes<W>::broadcast(x[static_cast<Eigen::Index>(i)]);
+      for (std::size_t i = 0; i < state_size; ++i) {
+        x_[i] = Lanes<W>::broadcast(x[static_cast<Eigen::Index>(i)]);
+      }
     }
     /// Lane l steps under *u[l].
     void step(const std::array<const Input*, W>& u, double dt) {
@@ -79,7 +81,9 @@ class TemplatedModel {
     }
     /// Lane `lane`'s state.
     void read(int lane, State& x) const {
-      for (std::size_t i = 0; i < state_size; ++i) x[static_cast<Eigen::Index>(i)] = x_[i].get(lane);
+      for (std::size_t i = 0; i < state_size; ++i) {
+        x[static_cast<Eigen::Index>(i)] = x_[i].get(lane);
+      }
     }
     /// The lane-parallel state (for a TemplatedCost).
     [[nodiscard]] const LaneState& lane_state() const noexcept { return x_; }

@@ -139,7 +139,9 @@ class SharedMutex {
     pthread_mutexattr_setprotocol(&attr, PTHREAD_PRIO_INHERIT);
     const int error = pthread_mutex_init(&mutex_, &attr);
     pthread_mutexattr_destroy(&attr);
-    if (error != 0) throw std::runtime_error("amppi::runtime::SharedMutex: pthread_mutex_init failed");
+    if (error != 0) {
+      throw std::runtime_error("amppi::runtime::SharedMutex: pthread_mutex_init failed");
+    }
 #endif
   }
   SharedMutex(const SharedMutex&) = delete;
