@@ -22,7 +22,6 @@ import json
 import os
 import re
 import signal
-import statistics
 import subprocess
 import sys
 import time
@@ -55,7 +54,6 @@ class Load:
     the experiment as two at nice 0."""
 
     def __init__(self, nices, bound, same_session=False):
-        self.same_session = same_session
         self.processes = [subprocess.Popen(
             ["nice", "-n", str(n), "timeout", str(int(bound)), "sh", "-c", "while :; do :; done"],
             start_new_session=not same_session, process_group=0 if same_session else None)

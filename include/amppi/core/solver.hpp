@@ -138,7 +138,10 @@ class Solver {
     smoothed_.assign(steps_, default_input_);
     samples_.assign(rollouts_ * steps_, default_input_);
     costs_.assign(rollouts_, 0.0);
-    if (config_.control_cost_lambda > 0.0) control_terms_.assign(rollouts_, 0.0);
+    if (config_.control_cost_lambda > 0.0) {
+      control_terms_.assign(rollouts_, 0.0);
+      weighted_mean_.assign(steps_, Input::Zero());
+    }
     weights_.assign(rollouts_, 0.0);
     order_.resize(rollouts_);
     cache_inputs_.assign(cache_size_ * steps_, default_input_);
@@ -406,6 +409,11 @@ class Solver {
     const std::size_t cache_begin = noise_free_slots_;
     const std::size_t cache_end = cache_begin + (cache_valid_ ? cache_size_ : 0);
     const bool reuse_cached_costs = cache_costs_known_ && !config_.record_rollouts;
+    if (config_.control_cost_lambda > 0.0) {
+      for (std::size_t i = 0; i < steps_; ++i) {
+        weighted_mean_[i] = mean_[i].cwiseProduct(inverse_variance_);  // once, for every rollout
+      }
+    }
     // One summation block per chunk: ~64 chunks balance the workers to within ~1/64 of the
     // phase, and update_mean finds each block's samples in the cache of the worker that drew it.
     pool_.parallel_for(rollouts_, block_size_, [&](int w, std::size_t begin, std::size_t end) {
@@ -462,7 +470,7 @@ class Solver {
   double control_cost(const Input* u, std::size_t k) {
     double sum = 0.0;
     for (std::size_t i = hold_steps_; i < steps_; ++i) {
-      sum += (mean_[i].cwiseProduct(inverse_variance_)).dot(u[i] - mean_[i]);
+      sum += weighted_mean_[i].dot(u[i] - mean_[i]);
     }
     const double term = config_.control_cost_lambda * sum;
     control_terms_[k] = term;
@@ -776,6 +784,7 @@ class Solver {
   Input noise_std_ = Input::Zero();
   Input inverse_variance_ = Input::Zero();  // 1 / sigma^2 per input, 0 where sigma = 0
   std::vector<double> control_terms_;       // control_cost_lambda's term per rollout
+  std::vector<Input> weighted_mean_;        // Sigma^-1 mean_i, per step, this iteration
   Input lower_ = Input::Zero();
   Input upper_ = Input::Zero();
   Input default_input_ = Input::Zero();

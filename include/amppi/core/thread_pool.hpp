@@ -8,7 +8,6 @@
 #include <cstdint>
 #include <exception>
 #include <cstddef>
-#include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <string>

@@ -78,11 +78,18 @@ class RealtimeThread {
 #endif
 };
 
+#if defined(__linux__)
+namespace scheduling_detail {
+/// The calling thread's kernel id (Linux gives each thread its own nice value).
+inline id_t this_thread_id() { return static_cast<id_t>(syscall(SYS_gettid)); }
+}  // namespace scheduling_detail
+#endif
+
 /// The nice value of the calling thread (Linux schedules threads, not processes; elsewhere 0).
 [[nodiscard]] inline int this_thread_nice() {
 #if defined(__linux__)
   errno = 0;
-  const int nice = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
+  const int nice = getpriority(PRIO_PROCESS, scheduling_detail::this_thread_id());
   return errno == 0 ? nice : 0;
 #else
   return 0;
@@ -94,9 +101,8 @@ class RealtimeThread {
 /// `nice` or lower priority.
 inline bool lower_this_thread_to_nice(int nice) {
 #if defined(__linux__)
-  const auto tid = static_cast<id_t>(syscall(SYS_gettid));
   if (this_thread_nice() >= nice) return true;
-  return setpriority(PRIO_PROCESS, tid, nice) == 0;
+  return setpriority(PRIO_PROCESS, scheduling_detail::this_thread_id(), nice) == 0;
 #else
   (void)nice;
   return false;
