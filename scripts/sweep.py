@@ -115,11 +115,32 @@ def load_families(path):
     return data
 
 
-def scenes(data, names, count, seed):
-    """The scene list: for each family in `names`, `count` scenes drawn from (seed, family)."""
+def parse_settings(items):
+    """--set KEY=VALUE items as a dict; VALUE is read as JSON where it is JSON, else a string."""
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise SweepError(f"--set {item}: expected KEY=VALUE")
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out
+
+
+def scenes(data, names, count, seed, extra=None):
+    """The scene list: for each family in `names`, `count` scenes drawn from (seed, family);
+    `extra` (--set) is given to every scene, over the file's and the family's `set`. It may not
+    name a parameter the family draws: that would be another family."""
     out = []
+    extra = extra or {}
     for name in names:
         fam = data["families"][name]
+        drawn_keys = sorted(set(extra) & set(fam.get("params", {})))
+        if drawn_keys:
+            raise SweepError(f"--set {drawn_keys[0]}: family {name} draws it; change the family "
+                             "in the file instead")
         for i in range(count):
             rng = random.Random(f"{seed}:{name}:{i}")
             drawn = {}
@@ -127,6 +148,7 @@ def scenes(data, names, count, seed):
                 drawn[key] = draw(spec, rng, drawn, f"{name}.{key}")
             settings = dict(data.get("set", {}))
             settings.update(fam.get("set", {}))
+            settings.update(extra)
             settings.update(drawn)
             # Each scene also gets its own solver seed: the sweep measures the planner, not one
             # lucky stream.
@@ -209,7 +231,8 @@ def command_run(args):
     data = load_families(args.file)
     names = selected_families(data, args.families)
     shard, shards = parse_shard(args.shard)
-    todo = [s for k, s in enumerate(scenes(data, names, args.count, args.seed))
+    todo = [s for k, s in enumerate(scenes(data, names, args.count, args.seed,
+                                           parse_settings(args.set)))
             if k % shards == shard - 1]
     for s in todo:
         binary = command_for(s, args.build, args.out)[0]
@@ -364,7 +387,7 @@ def command_list(args):
     data = load_families(args.file)
     names = selected_families(data, args.families)
     shard, shards = parse_shard(args.shard)
-    for k, s in enumerate(scenes(data, names, args.count, args.seed)):
+    for k, s in enumerate(scenes(data, names, args.count, args.seed, parse_settings(args.set))):
         if k % shards == shard - 1:
             print(s["scene"], shlex.join(command_for(s, args.build, args.out)))
     return 0
@@ -387,6 +410,8 @@ def main(argv):
         p.add_argument("--timeout", type=float, default=1800.0, help="per scene [s]")
         p.add_argument("--min-success", type=float, default=None,
                        help="exit 1 when fewer than this share (0-1) of all scenes passed")
+        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="a setting for every scene (repeatable), over the file's `set`")
     p = sub.add_parser("summarize")
     p.add_argument("out", help="a sweep's --out folder (every shard's rows are merged)")
     p.add_argument("--min-success", type=float, default=None)

@@ -285,6 +285,10 @@ inline KeyMeaning key_meaning(std::string_view key) {
       {"task.reference_rate",
        {"how fast o* advances [rad/s]",
         ""}},
+      {"task.resistance_margin",
+       {"the planner's model takes the object's friction and damping this fraction above the "
+        "given ones, to plan the push for the stiffest object it is unsure of (0: exact)",
+        ""}},
       {"task.resume_angle",
        {"after a disturbance the valve must turn on by this much [rad]",
         ""}},

@@ -107,6 +107,8 @@ DoorScenario make_scenario(Config& c) {
   t.pull_max_force = c.get<double>("weights.door.pull_max_force", t.pull_max_force, positive());
   t.pull_band = c.get<double>("weights.door.pull_band_deg", 6.0, positive()) * kDeg;
   t.pull_rate_scale = c.get<double>("weights.door.pull_rate_scale", t.pull_rate_scale, positive());
+  t.resistance_margin =
+      c.get<double>("task.resistance_margin", t.resistance_margin, non_negative());
   t.hook_above_handle =
       c.get<double>("task.hook_above_handle", t.hook_above_handle, non_negative());
   t.hook_below_handle_top =

@@ -94,6 +94,32 @@ TEST(DoorTask, BadSettingsNameTheField) {
   EXPECT_NE(message_of([&] { make_door_task(w); }).find("width"), std::string::npos);
 }
 
+TEST(DoorTask, ResistanceMarginStiffensThePlannersHingeNotThePlants) {
+  DoorWorldParams w;
+  w.object.hinge_friction = 0.8;
+  w.object.hinge_damping = 0.4;
+  DoorTaskSettings s;
+  const DoorTask exact = make_door_task(w, s);
+  EXPECT_EQ(exact.task.world.object.hinge_friction, 0.8);
+  EXPECT_FALSE(exact.task.plant.has_value());  // the plant is the model
+  s.resistance_margin = 0.5;
+  const DoorTask robust = make_door_task(w, s);
+  EXPECT_DOUBLE_EQ(robust.task.world.object.hinge_friction, 1.2);
+  EXPECT_DOUBLE_EQ(robust.task.world.object.hinge_damping, 0.6);
+  ASSERT_TRUE(robust.task.plant.has_value());
+  EXPECT_EQ(robust.task.plant->object.hinge_friction, 0.8);
+  EXPECT_EQ(robust.task.plant->object.hinge_damping, 0.4);
+  // A plant of its own keeps its values too.
+  DoorWorldParams plant = w;
+  plant.object.hinge_friction = 1.0;
+  const DoorTask mismatched = make_door_task(w, s, plant);
+  EXPECT_EQ(mismatched.task.plant->object.hinge_friction, 1.0);
+  EXPECT_DOUBLE_EQ(mismatched.task.world.object.hinge_friction, 1.2);
+  s.resistance_margin = -0.1;
+  EXPECT_NE(message_of([&] { make_door_task(w, s); }).find("resistance_margin"),
+            std::string::npos);
+}
+
 TEST(DoorTask, CriteriaSayWhyARunFailed) {
   const DoorTask door = make_door_task(DoorWorldParams{});
   TaskRun run;  // nothing happened: the approach never ended
@@ -158,6 +184,15 @@ TEST(ValveTask, StartFollowsTheWheelAndTheReferenceReachesTheCost) {
   EXPECT_EQ(c.term<DistanceCost>().spokes->count, 5);
   EXPECT_EQ(c.term<DistanceCost>().spokes->direction, 1);  // o* = 3 ahead of o = 0
   EXPECT_THROW(make_valve_task(w, s, ValveReference{}, interaction), std::invalid_argument);
+  // The margin stiffens the planner's joint, not the plant's.
+  ValveTaskSettings robust = s;
+  robust.resistance_margin = 0.5;
+  const ValveTask stiff = make_valve_task(
+      w, robust, [](double, const InteractionState&) { return 0.0; }, interaction);
+  EXPECT_DOUBLE_EQ(stiff.world.object.friction, 1.5 * w.object.friction);
+  EXPECT_DOUBLE_EQ(stiff.world.object.damping, 1.5 * w.object.damping);
+  ASSERT_TRUE(stiff.plant.has_value());
+  EXPECT_EQ(stiff.plant->object.friction, w.object.friction);
   s.q_v = -1.0;
   EXPECT_NE(message_of([&] {
               make_valve_task(w, s, [](double, const InteractionState&) { return 0.0; },

@@ -48,6 +48,12 @@ struct DoorTaskSettings {
   double pull_max_force = 10.0;  ///< PullCost::max_force [N]
   double pull_band = 6.0 * (std::numbers::pi / 180.0);  ///< PullCost::band (6 deg) [rad]
   double pull_rate_scale = 0.3;  ///< PullCost::rate_scale [rad/s]
+  /// The object's resistance as the planner's model takes it: the hinge's friction and
+  /// damping this fraction above the given ones (0.5 for values known to +-50 %), so that it
+  /// plans the push for the stiffest door it is unsure of; the plant keeps the given values.
+  /// Why: a push planned for a model short of the plant's friction does not break the door
+  /// away (docs/tuning.md). 0: the model is taken as exact.
+  double resistance_margin = 0.0;
   FreeFlightWeights free_flight; ///< approach and retreat (Table II's free-flight column)
 
   // ---- waypoints, from the door's geometry ----
@@ -82,7 +88,8 @@ struct DoorTaskSettings {
           std::pair{"contact_margin", contact_margin}, std::pair{"q_pull", q_pull},
           std::pair{"hook_above_handle", hook_above_handle},
           std::pair{"hook_below_handle_top", hook_below_handle_top},
-          std::pair{"approach_hook_weight", approach_hook_weight}}) {
+          std::pair{"approach_hook_weight", approach_hook_weight},
+          std::pair{"resistance_margin", resistance_margin}}) {
       detail::require_non_negative(owner, field, value);
     }
     if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
@@ -126,6 +133,11 @@ inline DoorTask make_door_task(DoorWorldParams world, const DoorTaskSettings& s 
   if (plant) {
     plant->object.distance_reference = s.distance_reference;
     plant->validate();
+  }
+  if (s.resistance_margin > 0.0) {  // the plant keeps the given hinge, the model a stiffer one
+    if (!plant) plant = world;
+    world.object.hinge_friction *= 1.0 + s.resistance_margin;
+    world.object.hinge_damping *= 1.0 + s.resistance_margin;
   }
   DoorTask out;
   out.task.name = "door";

@@ -57,6 +57,12 @@ struct ValveTaskSettings {
   double pull_max_force = 10.0;  ///< PullCost::max_force [N]
   double pull_band = 0.2;        ///< PullCost::band [rad]
   double pull_rate_scale = 0.5;  ///< PullCost::rate_scale [rad/s]
+  /// The object's resistance as the planner's model takes it: the joint's friction and
+  /// damping this fraction above the given ones (0.5 for values known to +-50 %), so that it
+  /// plans the push for the stiffest valve it is unsure of; the plant keeps the given values.
+  /// Why: a push planned for a model short of the plant's friction does not break the valve
+  /// away (docs/tuning.md). 0: the model is taken as exact.
+  double resistance_margin = 0.0;
   FreeFlightWeights free_flight;  ///< approach and retreat (Table II's free-flight column)
 
   // ---- waypoints, from the wheel's geometry ----
@@ -79,7 +85,8 @@ struct ValveTaskSettings {
          {std::pair{"q_pos", q_pos}, std::pair{"q_att", q_att}, std::pair{"q_o", q_o},
           std::pair{"q_d", q_d}, std::pair{"q_v", q_v}, std::pair{"q_f", q_f},
           std::pair{"q_contact", q_contact}, std::pair{"q_pull", q_pull},
-          std::pair{"spoke_clearance", spoke_clearance}}) {
+          std::pair{"spoke_clearance", spoke_clearance},
+          std::pair{"resistance_margin", resistance_margin}}) {
       detail::require_non_negative(owner, field, value);
     }
     if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
@@ -113,13 +120,18 @@ using ValveTask = InteractionTask<ValveBody, ValveCost>;
 /// mismatch), following `reference`; `interaction` is the interaction mode's rule (when the
 /// turning ends: after a time, or once the caller's references are reached). Throws
 /// std::invalid_argument for invalid parameters or settings.
-inline ValveTask make_valve_task(const ValveWorldParams& world, const ValveTaskSettings& s,
+inline ValveTask make_valve_task(ValveWorldParams world, const ValveTaskSettings& s,
                                  ValveReference reference,
                                  runtime::ModeRule<InteractionState> interaction,
                                  std::optional<ValveWorldParams> plant = std::nullopt) {
   s.validate();
   world.validate();
   if (plant) plant->validate();
+  if (s.resistance_margin > 0.0) {  // the plant keeps the given joint, the model a stiffer one
+    if (!plant) plant = world;
+    world.object.friction *= 1.0 + s.resistance_margin;
+    world.object.damping *= 1.0 + s.resistance_margin;
+  }
   if (!reference) throw std::invalid_argument("make_valve_task: the reference is empty");
   ValveTask task;
   task.name = "valve";
