@@ -170,6 +170,13 @@ AMPPI_LANES_INLINE T wrap_angle(const T& a) noexcept {
   return ((shifted - turns * two_pi_high) - turns * two_pi_low) - std::numbers::pi;
 }
 
+/// The square root (std::sqrt, correctly rounded), for a double.
+AMPPI_LANES_INLINE double sqrt(double x) noexcept { return std::sqrt(x); }
+/// The square root, lane by lane.
+template <int W>
+AMPPI_LANES_INLINE Lanes<W> sqrt(const Lanes<W>& x) noexcept {
+  return lane_math_detail::each(x, [](double v) { return std::sqrt(v); });
+}
 /// |x| (std::fabs: the sign bit cleared, so |-0| = +0), for a double.
 AMPPI_LANES_INLINE double abs(double x) noexcept { return std::fabs(x); }
 /// |x|, lane by lane.
