@@ -1,6 +1,8 @@
 // Vec3/Mat3 (amppi/lie/small_geometry.hpp): each operation on Lanes<W> equals the same operation
 // on double lane by lane, bit for bit, and on double equals Eigen's own (+, -, cross,
-// cwiseProduct, squaredNorm) or the products summed left to right as documented.
+// cwiseProduct, squaredNorm) or the products summed left to right as documented; the templated
+// so3::exp and angle_between on lanes equal their double forms in every lane, the trigonometric
+// branch of Exp and NaN included.
 #include "amppi/lie/small_geometry.hpp"
 
 #include <gtest/gtest.h>
@@ -153,6 +155,48 @@ TEST(SmallGeometry, OnLanesEqualsOnDoubleInEveryLane) {
       expect_same(amppi::get_lane(goal_t_m, l), to_eigen(amppi::transpose_mul(goal, m)));
       expect_same(amppi::get_lane(minus_offset, l), to_eigen(a - offset));
     }
+  }
+}
+
+TEST(SmallGeometry, So3ExpOnLanesEqualsTheDoubleInEveryLaneOnBothBranches) {
+  // Per batch, lanes on either side of the series' range, the boundary, zero and NaN.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::array<std::array<Vector3d, kW>, 3> batches{{
+      {Vector3d(0.003, -0.002, 0.004), Vector3d(0.5, 1.0, -2.0), Vector3d::Zero(),
+       Vector3d(0.1, 0.0, 0.0)},
+      {Vector3d(0.0, 0.0, 3.14159), Vector3d(-1e-9, 2e-9, 0.0), Vector3d(0.0999, 0.0, 0.0),
+       Vector3d(nan, 0.0, 0.0)},
+      {Vector3d(0.02, 0.03, -0.05), Vector3d(0.01, 0.0, 0.0), Vector3d(0.0, 0.05, 0.0),
+       Vector3d(-0.04, 0.04, 0.04)},  // all in the series' range
+  }};
+  for (const auto& phis : batches) {
+    Vec3<L> phi;
+    for (int l = 0; l < kW; ++l) amppi::set_lane(phi, l, phis[l]);
+    const Mat3<L> r = amppi::so3::exp(phi);
+    for (int l = 0; l < kW; ++l) {
+      expect_same(amppi::get_lane(r, l), amppi::so3::exp(phis[l]));
+      expect_same(amppi::get_lane(r, l), amppi::to_eigen(amppi::so3::exp(amppi::vec3(phis[l]))));
+    }
+  }
+  // And the double is Exp: against Eigen's angle-axis away from the identity.
+  const Vector3d phi(0.4, -1.2, 2.0);
+  const Matrix3d reference = Eigen::AngleAxisd(phi.norm(), phi.normalized()).toRotationMatrix();
+  EXPECT_LE((amppi::so3::exp(phi) - reference).cwiseAbs().maxCoeff(), 1e-15);
+}
+
+TEST(SmallGeometry, AngleBetweenOnLanesEqualsTheDoubleInEveryLane) {
+  for (unsigned seed = 0; seed < 20; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-2.0, 2.0);
+    const Matrix3d goal = amppi::so3::exp(Vector3d(u(rng), u(rng), u(rng)));
+    std::array<Matrix3d, kW> r;
+    Mat3<L> lr;
+    for (int l = 0; l < kW; ++l) {
+      r[l] = amppi::so3::exp(Vector3d(u(rng), u(rng), u(rng)));
+      amppi::set_lane(lr, l, r[l]);
+    }
+    const L angle = amppi::so3::angle_between(amppi::mat3(goal), lr);
+    for (int l = 0; l < kW; ++l) expect_same(angle.get(l), amppi::so3::angle_between(goal, r[l]));
   }
 }
 

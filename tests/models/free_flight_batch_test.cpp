@@ -1,8 +1,8 @@
-// FreeFlightModel::Batch against the scalar FreeFlightModel it transliterates: every lane follows
-// its own scalar model (to the bit without fused multiply-adds), whatever its neighbours do, for
-// the paper's gains, full gains, a wrench limit, an external wrench and fast turns (the
-// trigonometric branch of Exp); FreeFlightCost's batched stage cost against its scalar one; and the
-// solver gives the same plan through either path.
+// FreeFlightModel::Batch against the scalar FreeFlightModel, the same template on lanes and on
+// doubles: every lane follows its own scalar model (to the bit without fused multiply-adds),
+// whatever its neighbours do, for the paper's gains, full gains, a wrench limit, an external
+// wrench and fast turns (the trigonometric branch of Exp); FreeFlightCost's batched stage cost
+// against its scalar one; and the solver gives the same plan through either path.
 #include "amppi/models/free_flight.hpp"
 
 #include <gtest/gtest.h>
@@ -104,8 +104,8 @@ TEST(FreeFlightBatch, FullGainsWrenchLimitExternalWrenchAndSubsteps) {
   p.impedance.transport_feedforward = false;
   FreeFlightModel model(p);
   model.set_external_wrench((Vector6d() << 1.0, -2.0, 0.5, 0.05, 0.0, -0.1).finished());
-  // A full 6x6 product is summed in another order by Eigen than by the batch: rounding only.
-  EXPECT_LE(run_side_by_side(model, moving_state(), 66), 1e-11);
+  // The full gains' rows are summed by the same template in both: exact too.
+  EXPECT_LE(run_side_by_side(model, moving_state(), 66), kTolerance);
 }
 
 TEST(FreeFlightBatch, FastTurnsTakeTheTrigonometricBranchPerLane) {
@@ -113,7 +113,7 @@ TEST(FreeFlightBatch, FastTurnsTakeTheTrigonometricBranchPerLane) {
   FreeFlightState x0 = moving_state();
   x0.body.angular_velocity = Vector3d(0.0, 0.0, 40.0);
   x0.reference.angular_velocity = Vector3d(0.0, 0.0, 40.0);
-  EXPECT_LE(run_side_by_side(FreeFlightModel(), x0, 20, 5.0), 1e-9);
+  EXPECT_LE(run_side_by_side(FreeFlightModel(), x0, 20, 5.0), kTolerance);
 }
 
 TEST(FreeFlightBatch, ResetStartsEveryLaneFromTheGivenStateExactly) {

@@ -1,5 +1,6 @@
 // The geometric SE(3) impedance controller, eqs. (8)-(10): the command wrench that renders the
-// AM's closed loop as the second-order impedance J_v, D_v, K_v about a reference state.
+// AM's closed loop as the second-order impedance J_v, D_v, K_v about a reference state, written
+// once over the scalar type (double for RigidBodyState, Lanes<W> for FreeFlightModel::Batch).
 #pragma once
 
 #include <Eigen/Core>
@@ -11,8 +12,10 @@
 #include "amppi/control/reference.hpp"
 #include "amppi/control/rigid_body.hpp"
 #include "amppi/control/types.hpp"
-#include "amppi/lie/detail/mat3.hpp"
+#include "amppi/core/lane_math.hpp"
+#include "amppi/core/lanes.hpp"
 #include "amppi/lie/se3.hpp"
+#include "amppi/lie/small_geometry.hpp"
 #include "amppi/lie/so3.hpp"
 
 namespace amppi {
@@ -124,44 +127,71 @@ class ImpedanceController {
   /// w_c of eq. (10), [force; torque] in F_B, saturated to params().wrench_limit if set.
   Vector6d wrench(const RigidBodyState& x, const ReferenceState& ref,
                   const Vector6d& w_ext_estimate = Vector6d::Zero()) const {
-    const Eigen::Matrix3d& r_b = x.attitude;
-    const Eigen::Matrix3d m = detail::transpose_mul(ref.attitude, r_b);  // R_{B,r}^T R_B
-    const Eigen::Vector3d v = x.linear_velocity;
-    const Eigen::Vector3d omega = x.angular_velocity;
+    return to_eigen(wrench(state_of(x), state_of(ref), &w_ext_estimate));
+  }
 
-    Vector6d q_e;  // eq. (9)
-    q_e.head<3>() = detail::transpose_mul(r_b, Eigen::Vector3d(x.position - ref.position));
-    q_e.tail<3>() = so3::vee(m);  // vee() takes the skew part: 1/2 (M - M^T)^vee
-    const Eigen::Vector3d v_ref_b = detail::transpose_mul(r_b, ref.linear_velocity);
-    const Eigen::Vector3d omega_ref_b = detail::transpose_mul(m, ref.angular_velocity);
-    Vector6d t_e;
-    t_e.head<3>() = v - v_ref_b;
-    t_e.tail<3>() = omega - omega_ref_b;
+  /// wrench() on states of T (double, or Lanes<W>: one body and reference per lane, all under
+  /// the same estimate): the one implementation of eqs. (9)-(10), which the overload above runs
+  /// with T = double. A null `w_ext_estimate` leaves the estimate's term out (for a zero
+  /// estimate that term only turns a -0 entry into +0).
+  template <GeometryScalar T>
+  AMPPI_LANES_INLINE Vec6<T> wrench(const RigidBodyStateOf<T>& x, const ReferenceStateOf<T>& ref,
+                                    const Vector6d* w_ext_estimate) const {
+    using lane_math::clamp;
+    const Mat3<T>& r_b = x.attitude;
+    const Mat3<T> m = transpose_mul(ref.attitude, r_b);  // R_{B,r}^T R_B
+    const Vec3<T>& v = x.linear_velocity;
+    const Vec3<T>& omega = x.angular_velocity;
 
-    Vector6d a_b;  // a_r in F_B (see ImpedanceParams::transport_feedforward)
-    a_b.head<3>() = detail::transpose_mul(r_b, Eigen::Vector3d(ref.acceleration.head<3>()));
-    a_b.tail<3>() = detail::transpose_mul(m, Eigen::Vector3d(ref.acceleration.tail<3>()));
+    // q_e of eq. (9); vee() takes the skew part: 1/2 (M - M^T)^vee.
+    const Vec6<T> q_e{transpose_mul(r_b, x.position - ref.position), vee(m)};
+    const Vec3<T> v_ref_b = transpose_mul(r_b, ref.linear_velocity);
+    const Vec3<T> omega_ref_b = transpose_mul(m, ref.angular_velocity);
+    const Vec6<T> t_e{v - v_ref_b, omega - omega_ref_b};  // t_e of eq. (9)
+
+    // a_r in F_B (see ImpedanceParams::transport_feedforward).
+    Vec6<T> a_b{transpose_mul(r_b, ref.acceleration.linear),
+                transpose_mul(m, ref.acceleration.angular)};
     if (params_.transport_feedforward) {
-      a_b.head<3>() -= omega.cross(v_ref_b);
-      a_b.tail<3>() -= omega.cross(omega_ref_b);
+      a_b.linear = a_b.linear - cross(omega, v_ref_b);
+      a_b.angular = a_b.angular - cross(omega, omega_ref_b);
     }
 
-    // C(t) t + m g (eqs. 3-4), written out to share the products.
-    Vector6d w;
+    // C(t) t + m g (eqs. 3-4), written out to share the products, then + J a_r.
     const RigidBodyParams& bp = body_.params();
-    w.head<3>() = bp.mass * (omega.cross(v) + bp.gravity * r_b.row(2).transpose());
-    w.tail<3>() = omega.cross(inertia_.tail<3>().cwiseProduct(omega));
-    w += inertia_.cwiseProduct(a_b);  // J a_r
+    const Vec6<double> inertia = vec6(inertia_);
+    Vec6<T> w{bp.mass * (cross(omega, v) + bp.gravity * row(r_b, 2)),  // R^T z_W
+              cross(omega, cwise_product(inertia.angular, omega))};
+    for (int i = 0; i < 6; ++i) at(w, i) = at(w, i) + at(inertia, i) * at(a_b, i);
 
-    // (J J_v^-1 - I) w_hat - J J_v^-1 (D_v t_e + K_v q_e), with the products precomputed.
+    // (J J_v^-1 - I) w_hat - J J_v^-1 (D_v t_e + K_v q_e), with the products precomputed:
+    // coefficient-wise for diagonal gains (Table I), else each row summed column by column.
     if (diagonal_) {
-      w -= diag_damping_.cwiseProduct(t_e) + diag_stiffness_.cwiseProduct(q_e);
-      w += diag_estimate_.cwiseProduct(w_ext_estimate);
+      for (int i = 0; i < 6; ++i) {
+        at(w, i) = at(w, i) - (diag_damping_[i] * at(t_e, i) + diag_stiffness_[i] * at(q_e, i));
+      }
+      if (w_ext_estimate) {
+        for (int i = 0; i < 6; ++i) at(w, i) = at(w, i) + diag_estimate_[i] * (*w_ext_estimate)[i];
+      }
     } else {
-      w -= gain_damping_ * t_e + gain_stiffness_ * q_e;
-      w += gain_estimate_ * w_ext_estimate;
+      for (int i = 0; i < 6; ++i) {
+        T damping = gain_damping_(i, 0) * at(t_e, 0);
+        T stiffness = gain_stiffness_(i, 0) * at(q_e, 0);
+        for (int c = 1; c < 6; ++c) {
+          damping = damping + gain_damping_(i, c) * at(t_e, c);
+          stiffness = stiffness + gain_stiffness_(i, c) * at(q_e, c);
+        }
+        at(w, i) = at(w, i) - (damping + stiffness);
+        if (w_ext_estimate) {
+          double estimate = gain_estimate_(i, 0) * (*w_ext_estimate)[0];
+          for (int c = 1; c < 6; ++c) estimate += gain_estimate_(i, c) * (*w_ext_estimate)[c];
+          at(w, i) = at(w, i) + estimate;
+        }
+      }
     }
-    if (limit_) w = w.cwiseMax(-*limit_).cwiseMin(*limit_);
+    if (limit_) {
+      for (int i = 0; i < 6; ++i) at(w, i) = clamp(at(w, i), -(*limit_)[i], (*limit_)[i]);
+    }
     return w;
   }
 

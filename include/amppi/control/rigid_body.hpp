@@ -1,12 +1,15 @@
 // Newton-Euler dynamics of the aerial manipulator as a free rigid body, eqs. (1)-(4), and the
-// integrator that advances it on SE(3) x R^6 under a wrench held over one controller period.
+// integrator that advances it on SE(3) x R^6 under a wrench held over one controller period,
+// written once over the scalar type: RigidBody::integrate on a RigidBodyState (double) and on a
+// RigidBodyStateOf<Lanes<W>> (FreeFlightModel::Batch) is the same template.
 #pragma once
 
 #include <Eigen/Core>
 
 #include "amppi/control/detail/validation.hpp"
 #include "amppi/control/types.hpp"
-#include "amppi/lie/detail/mat3.hpp"
+#include "amppi/core/lanes.hpp"
+#include "amppi/lie/small_geometry.hpp"
 #include "amppi/lie/so3.hpp"
 
 namespace amppi {
@@ -58,6 +61,45 @@ struct RigidBodyState {
     return t;
   }
 };
+
+/// RigidBodyState over a scalar type T: double, or Lanes<W> for W bodies at once (one per lane).
+/// What RigidBody::integrate's template advances.
+template <class T>
+struct RigidBodyStateOf {
+  Vec3<T> position;          ///< r, in F_W
+  Mat3<T> attitude;          ///< R_B, body to world
+  Vec3<T> linear_velocity;   ///< v, in F_B
+  Vec3<T> angular_velocity;  ///< omega, in F_B
+};
+
+/// x as a RigidBodyStateOf<double>.
+AMPPI_LANES_INLINE RigidBodyStateOf<double> state_of(const RigidBodyState& x) {
+  return {vec3(x.position), mat3(x.attitude), vec3(x.linear_velocity),
+          vec3(x.angular_velocity)};
+}
+/// Writes s into x.
+AMPPI_LANES_INLINE void assign(RigidBodyState& x, const RigidBodyStateOf<double>& s) {
+  x.position = to_eigen(s.position);
+  x.attitude = to_eigen(s.attitude);
+  x.linear_velocity = to_eigen(s.linear_velocity);
+  x.angular_velocity = to_eigen(s.angular_velocity);
+}
+/// Sets lane l of s to x.
+template <int W>
+AMPPI_LANES_INLINE void set_lane(RigidBodyStateOf<Lanes<W>>& s, int l, const RigidBodyState& x) {
+  set_lane(s.position, l, x.position);
+  set_lane(s.attitude, l, x.attitude);
+  set_lane(s.linear_velocity, l, x.linear_velocity);
+  set_lane(s.angular_velocity, l, x.angular_velocity);
+}
+/// Writes lane l of s into x.
+template <int W>
+AMPPI_LANES_INLINE void read_lane(const RigidBodyStateOf<Lanes<W>>& s, int l, RigidBodyState& x) {
+  x.position = get_lane(s.position, l);
+  x.attitude = get_lane(s.attitude, l);
+  x.linear_velocity = get_lane(s.linear_velocity, l);
+  x.angular_velocity = get_lane(s.angular_velocity, l);
+}
 
 /// The AM as a rigid body under command and external wrenches, both [force; torque] in F_B.
 ///
@@ -119,34 +161,46 @@ class RigidBody {
 
   /// Advances x by dt under w_c and w_ext held constant, eqs. (1)-(3) (see the class comment).
   void integrate(RigidBodyState& x, const Vector6d& w_c, const Vector6d& w_ext, double dt) const {
-    // Read by halves, as the controller writes them (see ImpedanceController::wrench).
-    const Eigen::Vector3d f = w_c.head<3>() + w_ext.head<3>();
-    const Eigen::Vector3d tau = w_c.tail<3>() + w_ext.tail<3>();
-    const Eigen::Matrix3d& r0 = x.attitude;  // overwritten last
-    const Eigen::Vector3d v0 = x.linear_velocity;
-    const Eigen::Vector3d omega0 = x.angular_velocity;
-    const Eigen::Vector3d l0 = inertia_.cwiseProduct(omega0);  // I omega, in F_B
+    RigidBodyStateOf<double> s = state_of(x);
+    integrate(s, vec6(w_c), w_ext, dt);
+    assign(x, s);
+  }
+
+  /// integrate() on a state of T (double, or Lanes<W>: every lane under its own w_c, all under
+  /// the same w_ext): the one implementation of the integrator, which the overload above runs
+  /// with T = double.
+  template <GeometryScalar T>
+  AMPPI_LANES_INLINE void integrate(RigidBodyStateOf<T>& x, const Vec6<T>& w_c,
+                                    const Vector6d& w_ext, double dt) const {
+    const Vec6<double> ext = vec6(w_ext);
+    const Vec3<T> f = w_c.linear + ext.linear;
+    const Vec3<T> tau = w_c.angular + ext.angular;
+    const Vec3<double> inertia = vec3(inertia_);
+    const Vec3<double> inverse_inertia = vec3(inverse_inertia_);
+    const Mat3<T> r0 = x.attitude;
+    const Vec3<T> v0 = x.linear_velocity;
+    const Vec3<T> omega0 = x.angular_velocity;
+    const Vec3<T> l0 = cwise_product(inertia, omega0);  // I omega, in F_B
 
     // Predictor for the end rate (Euler's equation, eq. 3 lower half), then eq. (2) with the
     // mean rate: a second-order accurate attitude, R1 = R0 E.
-    const Eigen::Vector3d omega1p =
-        omega0 + dt * inverse_inertia_.cwiseProduct(tau - omega0.cross(l0));
-    const Eigen::Matrix3d e = so3::exp((0.5 * dt) * (omega0 + omega1p));
-    const Eigen::Matrix3d r1 = detail::mul(r0, e);
+    const Vec3<T> omega1p =
+        omega0 + dt * cwise_product(inverse_inertia, tau - cross(omega0, l0));
+    const Mat3<T> e = so3::exp((0.5 * dt) * (omega0 + omega1p));
+    const Mat3<T> r1 = mul(r0, e);
 
     // Momenta in F_W change only by the applied wrench, by the trapezoid over the step:
     //   m R1 v1 = m R0 v0 + h/2 (R0 + R1) f - m g h z_W,  R1 I w1 = R0 I w0 + h/2 (R0 + R1) tau.
     // Read in F_B (R1^T R0 = E^T) they need no product with R0 or R1.
     const double c = 0.5 * dt * inverse_mass_;
-    const Eigen::Vector3d cf = c * f;
-    x.linear_velocity = detail::transpose_mul(e, Eigen::Vector3d(v0 + cf)) + cf -
-                        (dt * params_.gravity) * r1.row(2).transpose();
-    const Eigen::Vector3d half_tau = (0.5 * dt) * tau;
-    x.angular_velocity = inverse_inertia_.cwiseProduct(
-        detail::transpose_mul(e, Eigen::Vector3d(l0 + half_tau)) + half_tau);
+    const Vec3<T> cf = c * f;
+    x.linear_velocity =
+        (transpose_mul(e, v0 + cf) + cf) - (dt * params_.gravity) * row(r1, 2);  // R1^T z_W
+    const Vec3<T> half_tau = (0.5 * dt) * tau;
+    x.angular_velocity =
+        cwise_product(inverse_inertia, transpose_mul(e, l0 + half_tau) + half_tau);
     // Eq. (1) by the trapezoid: r1 = r0 + h/2 (R0 v0 + R1 v1) = r0 + h/2 R0 (v0 + E v1).
-    x.position +=
-        (0.5 * dt) * detail::mul(r0, Eigen::Vector3d(v0 + detail::mul(e, x.linear_velocity)));
+    x.position = x.position + (0.5 * dt) * mul(r0, v0 + mul(e, x.linear_velocity));
     x.attitude = r1;
   }
 

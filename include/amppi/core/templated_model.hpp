@@ -21,7 +21,8 @@ namespace amppi {
 /// - `template <class X, class U> void step(X& x, const U& u, double dt) const;` x[i] and u[j]
 ///   are double (X, U the Eigen state and input vectors) or Lanes<W> (std::arrays of them).
 ///   Write it with `auto` and amppi's math (`using amppi::lane_math::sin;` and likewise cos,
-///   clamp, min, max, abs, wrap_angle): no branch on a state or input value, no std::sin.
+///   clamp, min, max, abs, sqrt, wrap_angle; Vec3/Mat3 of lie/small_geometry.hpp for
+///   geometry): no branch on a state or input value, no std::sin.
 template <class D>
 concept TemplatedDynamics = requires {
   { D::state_size } -> std::convertible_to<int>;

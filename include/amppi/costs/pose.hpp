@@ -1,11 +1,13 @@
 // The pose cost of eq. (17): weighted squared position error and squared SO(3)-log attitude error
-// of the AM against a goal pose q*.
+// of the AM against a goal pose q*, written once over the scalar type (double, or Lanes<W> for
+// FreeFlightCost's batched stage).
 #pragma once
 
 #include <Eigen/Core>
 #include <string_view>
 
 #include "amppi/control/rigid_body.hpp"
+#include "amppi/lie/small_geometry.hpp"
 #include "amppi/lie/so3.hpp"
 
 namespace amppi {
@@ -24,21 +26,32 @@ struct PoseCost {
   double position_weight = 20.0;                                ///< Q_pos
   double attitude_weight = 10.0;                                ///< Q_att
 
-  /// Q_pos |r - r*|^2, the squares summed (x + y) + z (FreeFlightCost's batched stage repeats it
-  /// lane by lane).
-  double position_term(const Eigen::Vector3d& r) const {
-    const Eigen::Vector3d e = r - goal_position;
-    return position_weight * (e.x() * e.x() + e.y() * e.y() + e.z() * e.z());
+  /// Q_pos |r - r*|^2, the squares summed (x + y) + z; r of double or of Lanes<W> (each lane
+  /// the double's result).
+  template <GeometryScalar T>
+  AMPPI_LANES_INLINE T position_term(const Vec3<T>& r) const {
+    return position_weight * squared_norm(r - vec3(goal_position));
   }
-  /// Q_att |Log(R*^T R_B)|^2.
-  double attitude_term(const Eigen::Matrix3d& r_b) const {
-    const double angle = so3::angle_between(goal_attitude, r_b);
+  /// Q_pos |r - r*|^2 for an Eigen vector.
+  double position_term(const Eigen::Vector3d& r) const { return position_term(vec3(r)); }
+  /// Q_att |Log(R*^T R_B)|^2; R_B of double or of Lanes<W>.
+  template <GeometryScalar T>
+  AMPPI_LANES_INLINE T attitude_term(const Mat3<T>& r_b) const {
+    const T angle = so3::angle_between(mat3(goal_attitude), r_b);
     return attitude_weight * angle * angle;
   }
+  /// Q_att |Log(R*^T R_B)|^2 for an Eigen matrix.
+  double attitude_term(const Eigen::Matrix3d& r_b) const { return attitude_term(mat3(r_b)); }
 
+  /// Eq. (17) for a pose of double or of Lanes<W>: the one implementation, which the overloads
+  /// below run on doubles and FreeFlightCost's batched stage on lanes.
+  template <GeometryScalar T>
+  AMPPI_LANES_INLINE T value(const Vec3<T>& r, const Mat3<T>& r_b) const {
+    return position_term(r) + attitude_term(r_b);
+  }
   /// Eq. (17) for a pose (r in F_W, R_B body to world).
   double operator()(const Eigen::Vector3d& r, const Eigen::Matrix3d& r_b) const {
-    return position_term(r) + attitude_term(r_b);
+    return value(vec3(r), mat3(r_b));
   }
   /// Eq. (17) for the pose of x.
   double operator()(const RigidBodyState& x) const { return (*this)(x.position, x.attitude); }

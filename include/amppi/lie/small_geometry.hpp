@@ -40,7 +40,9 @@ concept GeometryScalar = small_geometry_detail::is_scalar<std::remove_cvref_t<T>
 /// A 3-vector of T.
 template <class T>
 struct Vec3 {
-  T x, y, z;  ///< The components.
+  T x;  ///< Entry 0.
+  T y;  ///< Entry 1.
+  T z;  ///< Entry 2.
 };
 
 /// A 3x3 matrix of T, stored column by column as Eigen's: a(i, j) is entry (i, j). (Eigen's

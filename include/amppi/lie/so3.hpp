@@ -9,7 +9,9 @@
 #include <cmath>
 #include <numbers>
 
-#include "amppi/lie/detail/mat3.hpp"
+#include "amppi/core/lane_math.hpp"
+#include "amppi/core/lanes.hpp"
+#include "amppi/lie/small_geometry.hpp"
 
 namespace amppi::so3 {
 
@@ -41,47 +43,88 @@ struct RodriguesCoefficients {
   double b;  ///< (1 - cos t) / t^2
 };
 
+/// The series of the coefficients a and b, for x < kSeriesAngleSquared, on a double or lane by
+/// lane. Estrin's scheme with multiplications only: a short dependency chain (the attitude
+/// update of one controller period waits on it) and no division (~10x a multiplication).
+template <class T>
+AMPPI_LANES_INLINE void rodrigues_series(const T& x, T& a, T& b) {
+  const T x2 = x * x;
+  const T x4 = x2 * x2;
+  a = (1.0 - x * (1.0 / 6.0)) + x2 * ((1.0 / 120.0) - x * (1.0 / 5040.0)) + x4 * (1.0 / 362880.0);
+  b = (0.5 - x * (1.0 / 24.0)) + x2 * ((1.0 / 720.0) - x * (1.0 / 40320.0)) +
+      x4 * (1.0 / 3628800.0);
+}
+
+/// The coefficients at x: the series below kSeriesAngleSquared, the trigonometric form above.
 inline RodriguesCoefficients rodrigues(double x) {
+  RodriguesCoefficients c;
   if (x < kSeriesAngleSquared) {
-    // Estrin's scheme with multiplications only: a short dependency chain (the attitude update
-    // of one controller period waits on it) and no division (~10x a multiplication).
-    const double x2 = x * x;
-    const double x4 = x2 * x2;
-    const double a =
-        (1.0 - x * (1.0 / 6.0)) + x2 * ((1.0 / 120.0) - x * (1.0 / 5040.0)) + x4 * (1.0 / 362880.0);
-    const double b = (0.5 - x * (1.0 / 24.0)) + x2 * ((1.0 / 720.0) - x * (1.0 / 40320.0)) +
-                     x4 * (1.0 / 3628800.0);
-    return {a, b};
+    rodrigues_series(x, c.a, c.b);
+    return c;
   }
   const double t = std::sqrt(x);
   const double s = std::sin(0.5 * t);
-  const double c = std::cos(0.5 * t);
+  const double cos_half = std::cos(0.5 * t);
   // 1 - cos t = 2 sin^2(t/2) has no cancellation, unlike the textbook form.
-  return {2.0 * s * c / t, 2.0 * s * s / x};
+  c.a = 2.0 * s * cos_half / t;
+  c.b = 2.0 * s * s / x;
+  return c;
+}
+
+/// rodrigues(x) into a and b.
+AMPPI_LANES_INLINE void rodrigues(double x, double& a, double& b) {
+  const RodriguesCoefficients c = rodrigues(x);
+  a = c.a;
+  b = c.b;
+}
+
+/// rodrigues() lane by lane into a and b: the series for every lane (vector instructions), then
+/// the double's rodrigues() for a lane that is not below the series' range (the double's branch,
+/// NaN included), so that each lane is rodrigues() of it to the bit.
+template <int W>
+AMPPI_LANES_INLINE void rodrigues(const Lanes<W>& x, Lanes<W>& a, Lanes<W>& b) {
+  rodrigues_series(x, a, b);
+  bool any_beyond = false;
+  for (int l = 0; l < W; ++l) any_beyond |= !(x.get(l) < kSeriesAngleSquared);
+  if (any_beyond) {
+    for (int l = 0; l < W; ++l) {
+      if (!(x.get(l) < kSeriesAngleSquared)) {
+        const RodriguesCoefficients c = rodrigues(x.get(l));
+        a.set(l, c.a);
+        b.set(l, c.b);
+      }
+    }
+  }
 }
 
 }  // namespace detail
 
 /// Exp: so(3) -> SO(3), Rodrigues' formula R = I + a [phi]_x + b [phi]_x^2 written without
-/// forming the matrix square ([phi]_x^2 = phi phi^T - |phi|^2 I). Exact to rounding at any angle.
-inline Eigen::Matrix3d exp(const Eigen::Vector3d& phi) {
-  const double x = phi.squaredNorm();
-  const auto [a, b] = detail::rodrigues(x);
-  const double d = 1.0 - b * x;
-  const Eigen::Vector3d as = a * phi;
-  const Eigen::Vector3d bp = b * phi;
-  Eigen::Matrix3d r;
-  r(0, 0) = d + bp.x() * phi.x();
-  r(1, 1) = d + bp.y() * phi.y();
-  r(2, 2) = d + bp.z() * phi.z();
-  r(0, 1) = bp.x() * phi.y() - as.z();
-  r(1, 0) = bp.x() * phi.y() + as.z();
-  r(0, 2) = bp.x() * phi.z() + as.y();
-  r(2, 0) = bp.x() * phi.z() - as.y();
-  r(1, 2) = bp.y() * phi.z() - as.x();
-  r(2, 1) = bp.y() * phi.z() + as.x();
+/// forming the matrix square ([phi]_x^2 = phi phi^T - |phi|^2 I), for phi of double or of
+/// Lanes<W> (each lane Exp of its own phi, to the bit). Exact to rounding at any angle.
+template <GeometryScalar T>
+AMPPI_LANES_INLINE Mat3<T> exp(const Vec3<T>& phi) {
+  const T x = squared_norm(phi);
+  T a, b;
+  detail::rodrigues(x, a, b);
+  const T d = 1.0 - b * x;
+  const Vec3<T> as = a * phi;
+  const Vec3<T> bp = b * phi;
+  Mat3<T> r;
+  r(0, 0) = d + bp.x * phi.x;
+  r(1, 1) = d + bp.y * phi.y;
+  r(2, 2) = d + bp.z * phi.z;
+  r(0, 1) = bp.x * phi.y - as.z;
+  r(1, 0) = bp.x * phi.y + as.z;
+  r(0, 2) = bp.x * phi.z + as.y;
+  r(2, 0) = bp.x * phi.z - as.y;
+  r(1, 2) = bp.y * phi.z - as.x;
+  r(2, 1) = bp.y * phi.z + as.x;
   return r;
 }
+
+/// Exp for an Eigen vector: exp(Vec3<double>).
+inline Eigen::Matrix3d exp(const Eigen::Vector3d& phi) { return to_eigen(exp(vec3(phi))); }
 
 /// Log: SO(3) -> so(3) as a rotation vector with angle in [0, pi]. The angle comes from
 /// atan2(sin, cos), accurate everywhere; near pi, where the skew part vanishes, the axis is taken
@@ -152,7 +195,7 @@ inline Eigen::Matrix3d right_jacobian_inverse(const Eigen::Vector3d& phi) {
 /// Eq. (2) integrated exactly for a body rate omega held constant over dt: R(t+dt) = R Exp(omega
 /// dt).
 inline Eigen::Matrix3d step(const Eigen::Matrix3d& r, const Eigen::Vector3d& omega, double dt) {
-  return amppi::detail::mul(r, exp(omega * dt));
+  return to_eigen(mul(mat3(r), exp(dt * vec3(omega))));
 }
 
 /// atan2(y, x) for y >= 0, in [0, pi], within 3 ulp of std::atan2 for finite arguments (2.0 at
@@ -188,17 +231,28 @@ inline double atan2_upper(double y, double x) {
   return x < 0.0 ? std::numbers::pi - quadrant : quadrant;
 }
 
+/// atan2_upper lane by lane (the double's function applied to each lane).
+template <int W>
+AMPPI_LANES_INLINE Lanes<W> atan2_upper(const Lanes<W>& y, const Lanes<W>& x) {
+  return lane_math_detail::each(y, x, [](double a, double b) { return atan2_upper(a, b); });
+}
+
 /// Geodesic angle between two attitudes, |Log(R_a^T R_b)| in [0, pi]: atan2(sin, cos) of the
 /// relative rotation D = R_a^T R_b, sin = |vee(D)| and cos = (tr D - 1) / 2, each summed in the
-/// fixed order written here (FreeFlightCost's batched stage repeats it lane by lane).
-inline double angle_between(const Eigen::Matrix3d& r_a, const Eigen::Matrix3d& r_b) {
-  const Eigen::Matrix3d d = amppi::detail::transpose_mul(r_a, r_b);
-  const double sx = 0.5 * (d(2, 1) - d(1, 2));
-  const double sy = 0.5 * (d(0, 2) - d(2, 0));
-  const double sz = 0.5 * (d(1, 0) - d(0, 1));
-  const double sine = std::sqrt(sx * sx + sy * sy + sz * sz);
-  const double cosine = 0.5 * (((d(0, 0) + d(1, 1)) + d(2, 2)) - 1.0);
+/// fixed order written here; for attitudes of double or of Lanes<W> (R_a typically a constant
+/// goal of double), the square root and atan2 lane by lane.
+template <class A, class B>
+AMPPI_LANES_INLINE GeometryResult<A, B> angle_between(const Mat3<A>& r_a, const Mat3<B>& r_b) {
+  using lane_math::sqrt;
+  const Mat3<GeometryResult<A, B>> d = transpose_mul(r_a, r_b);
+  const auto sine = sqrt(squared_norm(vee(d)));
+  const auto cosine = 0.5 * (((d(0, 0) + d(1, 1)) + d(2, 2)) - 1.0);
   return atan2_upper(sine, cosine);
+}
+
+/// angle_between for Eigen matrices.
+inline double angle_between(const Eigen::Matrix3d& r_a, const Eigen::Matrix3d& r_b) {
+  return angle_between(mat3(r_a), mat3(r_b));
 }
 
 /// Geodesic interpolation R_a Exp(s Log(R_a^T R_b)), s in [0, 1]: the matrix form of quaternion
@@ -212,7 +266,7 @@ inline Eigen::Matrix3d interpolate(const Eigen::Matrix3d& r_a, const Eigen::Matr
 /// Equals sin(angle) * axis of R_{B,r}^T R_B: the geometric error of Lee et al. [24].
 inline Eigen::Vector3d attitude_error(const Eigen::Matrix3d& r_b, const Eigen::Matrix3d& r_b_ref) {
   // (M - M^T)^vee / 2 with M = R_r^T R; vee() already takes the skew part.
-  return vee(amppi::detail::transpose_mul(r_b_ref, r_b));
+  return to_eigen(vee(transpose_mul(mat3(r_b_ref), mat3(r_b))));
 }
 
 /// Unit quaternion -> rotation matrix (the quaternion is normalised first).

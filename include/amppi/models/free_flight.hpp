@@ -1,6 +1,10 @@
 // The closed-loop free-flight model of eqs. (14)-(15): the AM under the impedance controller,
 // driven only by the reference acceleration a_r; the Model the solver rolls out in free flight.
+// Its step is written once over the scalar type: FreeFlightModel::step runs it on doubles,
+// FreeFlightModel::Batch (free_flight_batch.hpp) on Lanes<4>, four rollouts at once.
 #pragma once
+
+#include <type_traits>
 
 #include <Eigen/Core>
 
@@ -9,6 +13,8 @@
 #include "amppi/control/reference.hpp"
 #include "amppi/control/rigid_body.hpp"
 #include "amppi/control/types.hpp"
+#include "amppi/core/lanes.hpp"
+#include "amppi/lie/small_geometry.hpp"
 
 namespace amppi {
 
@@ -20,6 +26,23 @@ struct FreeFlightState {
   /// Whether every entry is finite (the solver drops rollouts whose state is not).
   bool all_finite() const { return body.all_finite() && reference.all_finite(); }
 };
+
+/// FreeFlightState over a scalar type T: double, or Lanes<W> for W rollouts at once.
+template <class T>
+struct FreeFlightStateOf {
+  RigidBodyStateOf<T> body;       ///< x: the AM
+  ReferenceStateOf<T> reference;  ///< x_r: what the impedance controller tracks
+};
+
+/// x as a FreeFlightStateOf<double>.
+AMPPI_LANES_INLINE FreeFlightStateOf<double> state_of(const FreeFlightState& x) {
+  return {state_of(x.body), state_of(x.reference)};
+}
+/// Writes s into x.
+AMPPI_LANES_INLINE void assign(FreeFlightState& x, const FreeFlightStateOf<double>& s) {
+  assign(x.body, s.body);
+  assign(x.reference, s.reference);
+}
 
 /// Parameters of FreeFlightModel: the body, the impedance controller and its rate.
 struct FreeFlightParams {
@@ -66,13 +89,31 @@ class FreeFlightModel {
 
   /// One planner step of length dt under a_r (eq. 15).
   void step(const Input& a_r, double dt) {
+    FreeFlightStateOf<double> x = state_of(state_);
+    Vec6<double> w_c{};  // overwritten: there is at least one period
+    // The zero estimate, as ImpedanceController::wrench adds it by default (a -0 entry of the
+    // last wrench reads +0).
+    static const Vector6d no_estimate = Vector6d::Zero();
+    step(x, vec6(a_r), dt, &no_estimate, &w_c);
+    assign(state_, x);
+    last_wrench_ = to_eigen(w_c);
+  }
+
+  /// step() on a state of T (double, or Lanes<W>: every lane under its own a_r): the one
+  /// implementation of eq. (15), which the overload above runs with T = double and
+  /// FreeFlightModel::Batch with T = Lanes<4>. `w_ext_estimate` goes to
+  /// ImpedanceController::wrench; `last_wrench`, if not null, receives the last period's w_c.
+  template <GeometryScalar T>
+  AMPPI_LANES_INLINE void step(FreeFlightStateOf<T>& x, const Vec6<T>& a_r, double dt,
+                               const Vector6d* w_ext_estimate,
+                               std::type_identity_t<Vec6<T>>* last_wrench) const {
     const double h = dt / params_.controller_substeps;
-    state_.reference.acceleration = a_r;  // the feedforward of the coming periods
+    x.reference.acceleration = a_r;  // the feedforward of the coming periods
     for (int k = 0; k < params_.controller_substeps; ++k) {
-      const Vector6d w_c = controller_.wrench(state_.body, state_.reference);
-      body_.integrate(state_.body, w_c, external_wrench_, h);
-      ReferenceIntegrator::step(state_.reference, a_r, h);
-      last_wrench_ = w_c;
+      const Vec6<T> w_c = controller_.wrench(x.body, x.reference, w_ext_estimate);
+      body_.integrate(x.body, w_c, external_wrench_, h);
+      ReferenceIntegrator::step(x.reference, x.reference.acceleration, h);
+      if (last_wrench) *last_wrench = w_c;
     }
   }
 

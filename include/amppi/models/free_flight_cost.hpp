@@ -10,6 +10,7 @@
 #include "amppi/control/types.hpp"
 #include "amppi/costs/pose.hpp"
 #include "amppi/costs/term_cost.hpp"
+#include "amppi/lie/small_geometry.hpp"
 #include "amppi/models/free_flight.hpp"
 #include "amppi/models/free_flight_batch.hpp"
 
@@ -21,12 +22,15 @@ struct TwistCost {
   static constexpr std::string_view name = "twist";  ///< Its name in a TermCost.
   double linear_weight = 1.0;                        ///< Q_v, the weight of |v|^2
   double angular_weight = 0.5;                       ///< Q_omega, the weight of |omega|^2
+  /// The cost of a twist (v, omega in F_B) of double or of Lanes<W>: the one implementation,
+  /// which operator() runs on doubles and FreeFlightCost's batched stage on lanes.
+  template <GeometryScalar T>
+  AMPPI_LANES_INLINE T value(const Vec3<T>& v, const Vec3<T>& omega) const {
+    return linear_weight * squared_norm(v) + angular_weight * squared_norm(omega);
+  }
   /// The cost of x's twist.
   double operator()(const RigidBodyState& x) const {
-    const Eigen::Vector3d& v = x.linear_velocity;
-    const Eigen::Vector3d& w = x.angular_velocity;
-    return linear_weight * (v.x() * v.x() + v.y() * v.y() + v.z() * v.z()) +
-           angular_weight * (w.x() * w.x() + w.y() * w.y() + w.z() * w.z());
+    return value(vec3(x.linear_velocity), vec3(x.angular_velocity));
   }
   /// The cost of x.body's twist.
   template <class State>
@@ -89,48 +93,20 @@ class FreeFlightCost
 
   /// The stage cost of every lane of a FreeFlightModel::Batch (amppi::BatchCostFor): lane l is
   /// stage(x_l, *a_r[l], t) for x_l lane l's state, to the bit. The pose and twist terms are the
-  /// scalar formulas in lane arithmetic, in the same order (PoseCost::position_term,
-  /// so3::angle_between, TwistCost); the square root and atan2 of the angle go lane by lane, and
-  /// the input term is the scalar term itself. tests/models/free_flight_batch_test.cpp holds
-  /// the two together: a change to a term's formula must be made here too.
+  /// scalar terms' own templates run on the lanes in place (PoseCost::value, TwistCost::value);
+  /// the input term is the scalar term itself.
   std::array<double, FreeFlightModel::Batch::lanes> stage(
       const FreeFlightModel::Batch& batch,
       const std::array<const Vector6d*, FreeFlightModel::Batch::lanes>& a_r, double t) const {
     constexpr int lanes = FreeFlightModel::Batch::lanes;
     using L = Lanes<lanes>;
-    using V = FreeFlightModel::Batch::LaneVector3;
     static_assert(names[0] == PoseCost::name && names[1] == TwistCost::name &&
                   names[2] == ReferenceAccelerationCost::name);
     L pose_value = L::broadcast(0.0);
-    if (stage_weights[0] != 0.0) {
-      const PoseCost& p = pose();
-      const V goal_position{
-          L::broadcast(p.goal_position.x()), L::broadcast(p.goal_position.y()),
-          L::broadcast(p.goal_position.z())};
-      const L position =
-          p.position_weight * batch_detail::squared_norm(batch.position() - goal_position);
-      // D = R*^T R_B, as so3::angle_between.
-      FreeFlightModel::Batch::LaneMatrix3 goal;
-      for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) goal.m[i][j] = L::broadcast(p.goal_attitude(i, j));
-      }
-      const auto d = batch_detail::transpose_mul(goal, batch.attitude());
-      const V vee_d{0.5 * (d.m[2][1] - d.m[1][2]), 0.5 * (d.m[0][2] - d.m[2][0]),
-                    0.5 * (d.m[1][0] - d.m[0][1])};
-      const L sine_squared = batch_detail::squared_norm(vee_d);
-      const L cosine = 0.5 * (((d.m[0][0] + d.m[1][1]) + d.m[2][2]) - 1.0);
-      L attitude;
-      for (int l = 0; l < lanes; ++l) {
-        const double angle = so3::atan2_upper(std::sqrt(sine_squared.get(l)), cosine.get(l));
-        attitude.set(l, p.attitude_weight * angle * angle);
-      }
-      pose_value = position + attitude;
-    }
+    if (stage_weights[0] != 0.0) pose_value = pose().value(batch.position(), batch.attitude());
     L twist_value = L::broadcast(0.0);
     if (stage_weights[1] != 0.0) {
-      const TwistCost& w = twist();
-      twist_value = w.linear_weight * batch_detail::squared_norm(batch.linear_velocity()) +
-                    w.angular_weight * batch_detail::squared_norm(batch.angular_velocity());
+      twist_value = twist().value(batch.linear_velocity(), batch.angular_velocity());
     }
     // The sum as TermCost::stage folds it: ((0 + pose) + twist) + input, zero weights skipped.
     std::array<double, lanes> out;
