@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -80,6 +81,22 @@ TEST(SmallGeometry, ConversionsRoundTripExactly) {
     expect_same(amppi::get_lane(s.la, l), s.a[l]);
     expect_same(amppi::get_lane(s.lm, l), s.m[l]);
   }
+}
+
+TEST(SmallGeometry, AtAndForEachIndexVisitEveryEntryInOrder) {
+  amppi::Vec6<double> v{{1.0, 2.0, 3.0}, {4.0, 5.0, 6.0}};
+  std::array<int, 6> seen{};
+  int count = 0;
+  amppi::for_each_index<6>([&](auto i) {
+    EXPECT_EQ(amppi::at(v, i), i + 1.0);
+    seen[static_cast<std::size_t>(count++)] = i;
+    amppi::at(v, i) = -amppi::at(v, i);
+  });
+  EXPECT_EQ(seen, (std::array<int, 6>{0, 1, 2, 3, 4, 5}));
+  EXPECT_EQ(v.linear.x, -1.0);
+  EXPECT_EQ(v.angular.z, -6.0);
+  const amppi::Vec6<double> e = amppi::vec6(amppi::to_eigen(v));
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(amppi::at(e, i), -(i + 1.0));
 }
 
 TEST(SmallGeometry, OnDoubleEqualsEigenToTheBit) {

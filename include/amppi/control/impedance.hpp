@@ -162,35 +162,37 @@ class ImpedanceController {
     const Vec6<double> inertia = vec6(inertia_);
     Vec6<T> w{bp.mass * (cross(omega, v) + bp.gravity * row(r_b, 2)),  // R^T z_W
               cross(omega, cwise_product(inertia.angular, omega))};
-    for (int i = 0; i < 6; ++i) at(w, i) = at(w, i) + at(inertia, i) * at(a_b, i);
+    for_each_index<6>([&](auto i) { at(w, i) = at(w, i) + at(inertia, i) * at(a_b, i); });
 
     // (J J_v^-1 - I) w_hat - J J_v^-1 (D_v t_e + K_v q_e), with the products precomputed:
     // coefficient-wise for diagonal gains (Table I), else each row summed column by column.
     if (diagonal_) {
-      for (int i = 0; i < 6; ++i) {
+      for_each_index<6>([&](auto i) {
         at(w, i) = at(w, i) - (diag_damping_[i] * at(t_e, i) + diag_stiffness_[i] * at(q_e, i));
-      }
+      });
       if (w_ext_estimate) {
-        for (int i = 0; i < 6; ++i) at(w, i) = at(w, i) + diag_estimate_[i] * (*w_ext_estimate)[i];
+        for_each_index<6>(
+            [&](auto i) { at(w, i) = at(w, i) + diag_estimate_[i] * (*w_ext_estimate)[i]; });
       }
     } else {
-      for (int i = 0; i < 6; ++i) {
-        T damping = gain_damping_(i, 0) * at(t_e, 0);
-        T stiffness = gain_stiffness_(i, 0) * at(q_e, 0);
-        for (int c = 1; c < 6; ++c) {
-          damping = damping + gain_damping_(i, c) * at(t_e, c);
-          stiffness = stiffness + gain_stiffness_(i, c) * at(q_e, c);
-        }
+      for_each_index<6>([&](auto i) {
+        T damping = gain_damping_(int(i), 0) * at(t_e, 0);
+        T stiffness = gain_stiffness_(int(i), 0) * at(q_e, 0);
+        for_each_index<5>([&](auto c0) {
+          const int c = c0 + 1;
+          damping = damping + gain_damping_(int(i), c) * at(t_e, c);
+          stiffness = stiffness + gain_stiffness_(int(i), c) * at(q_e, c);
+        });
         at(w, i) = at(w, i) - (damping + stiffness);
         if (w_ext_estimate) {
-          double estimate = gain_estimate_(i, 0) * (*w_ext_estimate)[0];
-          for (int c = 1; c < 6; ++c) estimate += gain_estimate_(i, c) * (*w_ext_estimate)[c];
+          double estimate = gain_estimate_(int(i), 0) * (*w_ext_estimate)[0];
+          for (int c = 1; c < 6; ++c) estimate += gain_estimate_(int(i), c) * (*w_ext_estimate)[c];
           at(w, i) = at(w, i) + estimate;
         }
-      }
+      });
     }
     if (limit_) {
-      for (int i = 0; i < 6; ++i) at(w, i) = clamp(at(w, i), -(*limit_)[i], (*limit_)[i]);
+      for_each_index<6>([&](auto i) { at(w, i) = clamp(at(w, i), -(*limit_)[i], (*limit_)[i]); });
     }
     return w;
   }

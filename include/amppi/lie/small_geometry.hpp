@@ -86,6 +86,15 @@ AMPPI_LANES_INLINE const T& at(const Vec6<T>& a, int i) {
   return i < 3 ? at(a.linear, i) : at(a.angular, i - 3);
 }
 
+/// f(0), f(1), ..., f(N - 1), each index a std::integral_constant<int, i>: a loop over the
+/// entries whose at(v, i) the compiler resolves to a member even where it would not unroll.
+template <int N, class F>
+AMPPI_LANES_INLINE void for_each_index(F&& f) {
+  [&]<int... I>(std::integer_sequence<int, I...>) {
+    (f(std::integral_constant<int, I>{}), ...);
+  }(std::make_integer_sequence<int, N>{});
+}
+
 /// The type of a op b for scalars A, B (Lanes<W> when either is).
 template <class A, class B>
 using GeometryResult = decltype(std::declval<const A&>() * std::declval<const B&>());
