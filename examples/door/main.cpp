@@ -109,6 +109,9 @@ DoorScenario make_scenario(Config& c) {
   t.pull_rate_scale = c.get<double>("weights.door.pull_rate_scale", t.pull_rate_scale, positive());
   t.resistance_margin =
       c.get<double>("task.resistance_margin", t.resistance_margin, non_negative());
+  t.linear_stiffness =
+      c.get<double>("task.linear_stiffness", *t.linear_stiffness, positive());
+  t.linear_damping = c.get<double>("task.linear_damping", *t.linear_damping, positive());
   t.hook_above_handle =
       c.get<double>("task.hook_above_handle", t.hook_above_handle, non_negative());
   t.hook_below_handle_top =

@@ -120,6 +120,39 @@ TEST(DoorTask, ResistanceMarginStiffensThePlannersHingeNotThePlants) {
             std::string::npos);
 }
 
+TEST(DoorTask, LinearGainsAreSetOnTheModelAndThePlant) {
+  DoorWorldParams w;  // Table I: K_v = blkdiag(15 I, 60 I), D_v = blkdiag(5 I, 15 I)
+  const DoorTask door = make_door_task(w);
+  const ImpedanceParams& g = door.task.world.impedance;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(g.stiffness(i, i), 30.0);
+    EXPECT_EQ(g.damping(i, i), 7.1);
+    EXPECT_EQ(g.stiffness(3 + i, 3 + i), 60.0);  // the angular blocks stay Table I's
+    EXPECT_EQ(g.damping(3 + i, 3 + i), 15.0);
+  }
+  EXPECT_EQ((g.stiffness.topLeftCorner<3, 3>().sum()), 90.0);  // nothing off the diagonal
+  DoorWorldParams plant = w;
+  plant.body.mass = 5.0;
+  const DoorTask mismatched = make_door_task(w, {}, plant);
+  EXPECT_EQ(mismatched.task.plant->impedance.stiffness, g.stiffness);
+  EXPECT_EQ(mismatched.task.plant->impedance.damping, g.damping);
+  // Empty: the world's own gains.
+  DoorTaskSettings own;
+  own.linear_stiffness.reset();
+  own.linear_damping.reset();
+  const DoorTask table_one = make_door_task(w, own);
+  EXPECT_EQ(table_one.task.world.impedance.stiffness, w.impedance.stiffness);
+  EXPECT_EQ(table_one.task.world.impedance.damping, w.impedance.damping);
+  DoorTaskSettings bad;
+  bad.linear_stiffness = 0.0;
+  EXPECT_NE(message_of([&] { make_door_task(w, bad); }).find("linear_stiffness"),
+            std::string::npos);
+  bad = {};
+  bad.linear_damping = -1.0;
+  EXPECT_NE(message_of([&] { make_door_task(w, bad); }).find("linear_damping"),
+            std::string::npos);
+}
+
 TEST(DoorTask, CriteriaSayWhyARunFailed) {
   const DoorTask door = make_door_task(DoorWorldParams{});
   TaskRun run;  // nothing happened: the approach never ended

@@ -54,6 +54,15 @@ struct DoorTaskSettings {
   /// Why: a push planned for a model short of the plant's friction does not break the door
   /// away (docs/tuning.md). 0: the model is taken as exact.
   double resistance_margin = 0.0;
+  /// The linear block of K_v (eq. 8) the task sets on the world, planner's model and plant;
+  /// empty: the world's own (Table I: 15 N/m). Twice Table I's by default. Why: at 15 N/m a
+  /// 6 N pull at the handle needs the reference 0.4 m beyond the hook, which the rollouts'
+  /// sampled reference (0.5 m/s^2) seldom holds, and a stiff hinge does not break away
+  /// (docs/tuning.md) [N/m].
+  std::optional<double> linear_stiffness = 30.0;
+  /// The linear block of D_v (eq. 8) the task sets with it; empty: the world's own (Table I:
+  /// 5 N s/m). 7.1 keeps Table I's damping ratio at twice its stiffness [N s/m].
+  std::optional<double> linear_damping = 7.1;
   FreeFlightWeights free_flight; ///< approach and retreat (Table II's free-flight column)
 
   // ---- waypoints, from the door's geometry ----
@@ -93,6 +102,8 @@ struct DoorTaskSettings {
       detail::require_non_negative(owner, field, value);
     }
     if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
+    if (linear_stiffness) detail::require_positive(owner, "linear_stiffness", *linear_stiffness);
+    if (linear_damping) detail::require_positive(owner, "linear_damping", *linear_damping);
     if (contact_margin > InteractionState::kClearanceHorizon) {
       detail::fail_parameter(owner, "contact_margin", detail::to_text(contact_margin),
                              "<= InteractionState::kClearanceHorizon = " +
@@ -128,10 +139,17 @@ struct DoorTask {
 inline DoorTask make_door_task(DoorWorldParams world, const DoorTaskSettings& s = {},
                                std::optional<DoorWorldParams> plant = std::nullopt) {
   s.validate();
+  const auto set_linear_gains = [&s](DoorWorldParams& p) {
+    const Eigen::Matrix3d eye = Eigen::Matrix3d::Identity();
+    if (s.linear_stiffness) p.impedance.stiffness.topLeftCorner<3, 3>() = *s.linear_stiffness * eye;
+    if (s.linear_damping) p.impedance.damping.topLeftCorner<3, 3>() = *s.linear_damping * eye;
+  };
   world.object.distance_reference = s.distance_reference;
+  set_linear_gains(world);
   world.validate();
   if (plant) {
     plant->object.distance_reference = s.distance_reference;
+    set_linear_gains(*plant);
     plant->validate();
   }
   if (s.resistance_margin > 0.0) {  // the plant keeps the given hinge, the model a stiffer one
