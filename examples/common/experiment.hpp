@@ -193,6 +193,10 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
                  {"superseded", summary.superseded},
                  {"late", summary.late},
                  {"rejected", summary.rejected}};
+  meta["run"]["friction_updates"] = nlohmann::json::array();
+  for (const auto& [t, f] : record.friction_updates) {
+    meta["run"]["friction_updates"].push_back({{"time", t}, {"friction", f}});
+  }
   if (options.realtime) {
     meta["run"]["control_periods"] = summary.control_periods;
     meta["run"]["control_overruns"] = summary.control_overruns;
@@ -208,6 +212,12 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
               options.realtime ? "in real time" : "simulated", record.summary.plans,
               record.summary.released, record.summary.superseded, record.summary.late,
               record.summary.rejected, options.output.c_str());
+  if (!record.friction_updates.empty()) {  // task.learn_resistance
+    std::printf("  planner's model: joint friction raised %zu times, to %.3f N m (first at "
+                "t = %.2f s)\n",
+                record.friction_updates.size(), record.friction_updates.back().second,
+                record.friction_updates.front().first);
+  }
   if (options.realtime) {
     const int periods = std::max(1, summary.control_periods);
     std::printf("  real time: %s; %d controller periods, %d overran (%.1f %%), %d skipped\n",

@@ -273,6 +273,10 @@ inline KeyMeaning key_meaning(std::string_view key) {
       {"task.interaction_duration",
        {"how long the interaction mode lasts [s]",
         ""}},
+      {"task.learn_resistance",
+       {"the planner's model takes the friction the plant's joint showed by holding the hook's "
+        "torque without turning (it only raises the model's)",
+        ""}},
       {"task.linear_damping",
        {"the linear block of D_v (eq. 8), planner's model and plant (Table I: 5) [N s/m]",
         ""}},

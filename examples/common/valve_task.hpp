@@ -102,6 +102,9 @@ inline ValveScenario make_valve_scenario(Config& c, const std::string& name,
       c.get<double>("weights.valve.pull_rate_scale", t.pull_rate_scale, positive());
   t.resistance_margin =
       c.get<double>("task.resistance_margin", t.resistance_margin, non_negative());
+  if (!c.get<bool>("task.learn_resistance", t.learn_resistance.has_value())) {
+    t.learn_resistance.reset();
+  }
   // Midway between the hub and the rim (the paper's wheel: 6.5 cm).
   t.insert_radius = c.get<double>(
       "task.insert_radius", 0.5 * (w.object.hub_radius + w.object.rim_radius), positive());

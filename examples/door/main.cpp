@@ -112,6 +112,9 @@ DoorScenario make_scenario(Config& c) {
   t.linear_stiffness =
       c.get<double>("task.linear_stiffness", *t.linear_stiffness, positive());
   t.linear_damping = c.get<double>("task.linear_damping", *t.linear_damping, positive());
+  if (c.get<bool>("task.learn_resistance", t.learn_resistance.has_value())) {
+    t.learn_resistance = ResistanceEstimateSettings{};
+  }
   t.hook_above_handle =
       c.get<double>("task.hook_above_handle", t.hook_above_handle, non_negative());
   t.hook_below_handle_top =

@@ -153,6 +153,111 @@ TEST(DoorTask, LinearGainsAreSetOnTheModelAndThePlant) {
             std::string::npos);
 }
 
+/// A hook 8 cm from a vertical axis through the origin, pushing 5 N along +y against a still
+/// object whose o increases turning about +z.
+InteractionState held_by_hook(double force = 5.0) {
+  InteractionState x;
+  x.object_point = Eigen::Vector3d(0.1, 0.0, 1.0);
+  x.object_motion = Eigen::Vector3d(0.0, 0.1, 0.0);  // d r_o / d o: +z turns increase o
+  x.end_effector = Eigen::Vector3d(0.08, 0.0, 1.0);
+  x.hook_force = Eigen::Vector3d(0.0, force, 0.0);
+  x.hook_contact = true;
+  x.object_angle = 1.0;
+  return x;
+}
+
+TEST(ResistanceEstimator, HookTorqueIsSignedByTheObjectsSense) {
+  const Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+  InteractionState x = held_by_hook();
+  EXPECT_DOUBLE_EQ(ResistanceEstimator::hook_torque(x, axis), 0.4);  // 0.08 m x 5 N
+  x.object_motion = -x.object_motion;  // o now increases turning about -z
+  EXPECT_DOUBLE_EQ(ResistanceEstimator::hook_torque(x, axis), -0.4);
+  x.object_motion.setZero();
+  EXPECT_EQ(ResistanceEstimator::hook_torque(x, axis), 0.0);
+}
+
+TEST(ResistanceEstimator, RaisesTheFrictionOnlyOnHeldTorqueAboveIt) {
+  const double dt = 0.004;
+  const auto hold = [&](ResistanceEstimator& e, const InteractionState& x, double o_star,
+                        double seconds) {
+    std::optional<double> out;
+    for (int i = 0; i < static_cast<int>(std::lround(seconds / dt)); ++i) {
+      if (const auto f = e.observe(x, o_star, dt)) out = f;
+    }
+    return out;
+  };
+  const std::pair<double, double> free{-1e9, 1e9};
+  ResistanceEstimator weak(Eigen::Vector3d::Zero(), 0.2, free);
+  const auto raised = hold(weak, held_by_hook(), 6.0, 0.31);
+  ASSERT_TRUE(raised.has_value());
+  EXPECT_NEAR(*raised, 0.44, 1e-9);  // the 0.4 N m held, 10 % above
+  EXPECT_EQ(weak.raises(), 1);
+  EXPECT_FALSE(hold(weak, held_by_hook(), 6.0, 1.0).has_value());  // 0.4 < 0.44: no news
+  // Within the tolerance of the model's friction: the model is taken as right.
+  ResistanceEstimator near(Eigen::Vector3d::Zero(), 0.38, free);
+  EXPECT_FALSE(hold(near, held_by_hook(), 6.0, 1.0).has_value());
+  // No evidence: the object turning, another contact, a push away from o*, a joint limit,
+  // the hook off the object, or too short a hold.
+  InteractionState turning = held_by_hook();
+  turning.object_rate = 0.1;
+  InteractionState touching = held_by_hook();
+  touching.unwanted_contact = true;
+  InteractionState free_hook = held_by_hook();
+  free_hook.hook_contact = false;
+  for (const auto& [x, o_star] : {std::pair{turning, 6.0}, std::pair{touching, 6.0},
+                                  std::pair{held_by_hook(), 0.0}, std::pair{free_hook, 6.0}}) {
+    ResistanceEstimator e(Eigen::Vector3d::Zero(), 0.2, free);
+    EXPECT_FALSE(hold(e, x, o_star, 1.0).has_value());
+  }
+  ResistanceEstimator at_stop(Eigen::Vector3d::Zero(), 0.2, {0.0, 1.01});
+  EXPECT_FALSE(hold(at_stop, held_by_hook(), 6.0, 1.0).has_value());
+  ResistanceEstimator brief(Eigen::Vector3d::Zero(), 0.2, free);
+  EXPECT_FALSE(hold(brief, held_by_hook(), 6.0, 0.2).has_value());
+  // A break in the hold starts the window over.
+  ResistanceEstimator broken(Eigen::Vector3d::Zero(), 0.2, free);
+  EXPECT_FALSE(hold(broken, held_by_hook(), 6.0, 0.2).has_value());
+  EXPECT_FALSE(hold(broken, turning, 6.0, 0.01).has_value());
+  EXPECT_FALSE(hold(broken, held_by_hook(), 6.0, 0.2).has_value());
+}
+
+TEST(ResistanceEstimator, BadSettingsNameTheField) {
+  ResistanceEstimateSettings s;
+  s.window = 0.0;
+  EXPECT_NE(message_of([&] { s.validate(); }).find("window"), std::string::npos);
+  s = {};
+  s.tolerance = -0.1;
+  EXPECT_NE(message_of([&] { ResistanceEstimator(Eigen::Vector3d::Zero(), 0.2, {0, 1}, s); })
+                .find("tolerance"),
+            std::string::npos);
+  EXPECT_NE(message_of([&] { ResistanceEstimator(Eigen::Vector3d::Zero(), -1.0, {0, 1}); })
+                .find("friction"),
+            std::string::npos);
+  ValveTaskSettings valve;
+  ASSERT_TRUE(valve.learn_resistance.has_value());  // the valve task learns by default
+  valve.learn_resistance->still_rate = 0.0;
+  EXPECT_NE(message_of([&] {
+              make_valve_task(ValveWorldParams{}, valve,
+                              [](double, const InteractionState&) { return 1.0; }, {});
+            }).find("still_rate"),
+            std::string::npos);
+}
+
+TEST(ResistanceEstimator, TasksPassTheirSettingsAndObjectsTheirJoints) {
+  EXPECT_FALSE(make_door_task(DoorWorldParams{}).task.learn_resistance.has_value());
+  DoorParams door;
+  door.hinge_friction = 0.7;
+  EXPECT_EQ(joint_friction(door), 0.7);
+  set_joint_friction(door, 0.9);
+  EXPECT_EQ(door.hinge_friction, 0.9);
+  EXPECT_EQ(joint_limits(door).second, door.max_angle);
+  EXPECT_EQ(joint_origin(door), door.hinge_position);
+  ValveParams valve;
+  set_joint_friction(valve, 0.3);
+  EXPECT_EQ(joint_friction(valve), 0.3);
+  EXPECT_EQ(joint_origin(valve), valve.centre);
+  static_assert(LearnableJoint<DoorParams> && LearnableJoint<ValveParams>);
+}
+
 TEST(DoorTask, CriteriaSayWhyARunFailed) {
   const DoorTask door = make_door_task(DoorWorldParams{});
   TaskRun run;  // nothing happened: the approach never ended

@@ -411,6 +411,45 @@ TEST(Solver, SetCostChangesTheNextUpdate) {
   EXPECT_EQ(solver.cost().goal, -1.0);
 }
 
+/// The double integrator with an input gain: x'' = gain u.
+struct GainIntegrator {
+  using State = Eigen::Vector2d;
+  using Input = Eigen::Matrix<double, 1, 1>;
+  double gain = 1.0;
+  State x = State::Zero();
+  void reset(const State& s) { x = s; }
+  void step(const Input& u, double dt) {
+    x[0] += x[1] * dt + 0.5 * gain * u[0] * dt * dt;
+    x[1] += gain * u[0] * dt;
+  }
+  [[nodiscard]] const State& state() const { return x; }
+};
+
+TEST(Solver, EditModelsChangesWhatTheNextUpdateSimulates) {
+  SolverConfig cfg;
+  cfg.rollouts = 200;
+  cfg.steps = 20;
+  cfg.dt = 0.05;
+  cfg.noise_std = Eigen::VectorXd::Constant(1, 2.0);
+  cfg.caching_fraction = 0.3;
+  cfg.iterations = 2;
+  std::vector<std::vector<Input1>> per_threads;
+  for (int threads : {1, 2, 3}) {
+    cfg.threads = threads;
+    Solver<GainIntegrator, GoalCost> solver(GainIntegrator{}, GoalCost{1.0}, cfg);
+    solver.update(Eigen::Vector2d::Zero(), 0.0);
+    EXPECT_GT(solver.inputs().front()[0], 0.0);
+    solver.edit_models([](GainIntegrator& m) { m.gain = -1.0; });  // the input now pushes back
+    for (int i = 1; i <= 6; ++i) solver.update(Eigen::Vector2d::Zero(), 0.05 * i);
+    // The rollout is the edited model's: v after one step is gain u dt.
+    EXPECT_DOUBLE_EQ(solver.rollout()[1][1], -solver.inputs()[0][0] * cfg.dt);
+    EXPECT_LT(solver.inputs().front()[0], 0.0);  // towards the goal through gain -1
+    per_threads.push_back(solver.inputs());
+  }
+  EXPECT_TRUE(bitwise_equal(per_threads[0], per_threads[1]));  // deterministic for any count
+  EXPECT_TRUE(bitwise_equal(per_threads[0], per_threads[2]));
+}
+
 TEST(Solver, RolloutIsTheOptimalSequenceFromX0) {
   SolverConfig cfg = pendulum_config();
   cfg.rollouts = 100;

@@ -511,5 +511,28 @@ TEST(Runtime, EstimateFilterReducesTheNoiseTheControllerSees) {
   EXPECT_THROW(bad.validate(), std::invalid_argument);
 }
 
+TEST(Planner, EditModelTakesEffectAtTheNextPlan) {
+  const FreeFlightModel model;
+  const FreeFlightCost cost(Eigen::Vector3d(1.0, 0.0, 0.0), Eigen::Matrix3d::Identity());
+  Planner<FreeFlightModel, FreeFlightCost> plain{model, cost, planner_config()};
+  Planner<FreeFlightModel, FreeFlightCost> same{model, cost, planner_config()};
+  Planner<FreeFlightModel, FreeFlightCost> stiffer{model, cost, planner_config()};
+  FreeFlightParams stiff;
+  stiff.impedance.stiffness *= 4.0;  // tracks the reference closer: other rollouts
+  same.edit_model([](FreeFlightModel& m) { m = FreeFlightModel(FreeFlightParams{}); });
+  stiffer.edit_model([stiff](FreeFlightModel& m) { m = FreeFlightModel(stiff); });
+  const FreeFlightState x0 = model.state();
+  const auto a = plain.plan(x0, 0.0, 0.1);
+  const auto b = same.plan(x0, 0.0, 0.1);
+  const auto c = stiffer.plan(x0, 0.0, 0.1);
+  EXPECT_EQ(a.cost, b.cost);  // an edit to the same model changes nothing
+  EXPECT_EQ(a.inputs, b.inputs);
+  EXPECT_NE(a.cost, c.cost);
+  EXPECT_NE(a.states.back().body.position, c.states.back().body.position);
+  // Taken once: the next plan has no edit left to apply.
+  const auto d = stiffer.plan(x0, 0.1, 0.2);
+  EXPECT_TRUE(std::isfinite(d.cost));
+}
+
 }  // namespace
 }  // namespace amppi::runtime

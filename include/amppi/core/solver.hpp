@@ -311,6 +311,20 @@ class Solver {
     pool_.for_each_worker(std::forward<F>(fn));
   }
 
+  /// Calls fn(model) on each thread's copy of the model, one after another on the calling
+  /// thread, to change what the rollouts simulate (a parameter learnt online, say); fn must
+  /// leave the copies alike, or the result would depend on which thread ran which rollout.
+  /// The costs remembered for the cached rollouts are forgotten, and a lane-parallel model
+  /// (BatchModel) is rebuilt from the edited one. Not during an update.
+  template <class F>
+  void edit_models(F&& fn) {
+    for (Worker& w : workers_) {
+      fn(w.model);
+      w.batch = BatchSlot(w.model, static_cast<std::size_t>(batch_lanes));
+    }
+    cache_costs_known_ = false;
+  }
+
   /// Forgets the warm start: the next update starts from default_input everywhere.
   void reset() {
     has_mean_ = false;

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <span>
@@ -57,13 +58,24 @@ class Planner {
     pending_cost_ = cost;
   }
 
+  /// An edit of the model (Solver::edit_models) that the next plan() applies, on the thread
+  /// that plans, before its update; edits queue in the order given. Thread-safe, and the caller
+  /// only moves `edit` in: what it builds is built by the planner's thread.
+  void edit_model(std::function<void(M&)> edit) {
+    std::lock_guard lock(cost_mutex_);
+    pending_edits_.push_back(std::move(edit));
+  }
+
   /// One update from x0 at t0, holding the inputs before `release_time` (see Solver::update).
   Plan<M> plan(const State& x0, double t0, double release_time) {
     std::optional<C> cost;
+    std::vector<std::function<void(M&)>> edits;
     {
-      std::lock_guard lock(cost_mutex_);  // a move only: the controller calls set_cost
+      std::lock_guard lock(cost_mutex_);  // moves only: the controller calls set_cost
       cost = std::exchange(pending_cost_, std::nullopt);
+      edits.swap(pending_edits_);
     }
+    for (auto& edit : edits) solver_.edit_models(edit);
     if (cost) solver_.set_cost(*cost);
     const auto start = std::chrono::steady_clock::now();
     solver_.update(x0, t0, release_time);
@@ -101,8 +113,9 @@ class Planner {
 
  private:
   Solver<M, C> solver_;
-  SharedMutex cost_mutex_;
+  SharedMutex cost_mutex_;  // guards pending_cost_ and pending_edits_
   std::optional<C> pending_cost_;
+  std::vector<std::function<void(M&)>> pending_edits_;
 };
 
 }  // namespace amppi::runtime

@@ -63,6 +63,10 @@ struct DoorTaskSettings {
   /// The linear block of D_v (eq. 8) the task sets with it; empty: the world's own (Table I:
   /// 5 N s/m). 7.1 keeps Table I's damping ratio at twice its stiffness [N s/m].
   std::optional<double> linear_damping = 7.1;
+  /// Learn the hinge's breakaway from the plant (InteractionTask::learn_resistance); empty (the
+  /// default: the door families pass without it, and it was not swept for the door): the
+  /// model stays as given.
+  std::optional<ResistanceEstimateSettings> learn_resistance;
   FreeFlightWeights free_flight; ///< approach and retreat (Table II's free-flight column)
 
   // ---- waypoints, from the door's geometry ----
@@ -102,6 +106,7 @@ struct DoorTaskSettings {
       detail::require_non_negative(owner, field, value);
     }
     if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
+    if (learn_resistance) learn_resistance->validate();
     if (linear_stiffness) detail::require_positive(owner, "linear_stiffness", *linear_stiffness);
     if (linear_damping) detail::require_positive(owner, "linear_damping", *linear_damping);
     if (contact_margin > InteractionState::kClearanceHorizon) {
@@ -161,6 +166,7 @@ inline DoorTask make_door_task(DoorWorldParams world, const DoorTaskSettings& s 
   out.task.name = "door";
   out.task.world = world;
   out.task.plant = plant;
+  out.task.learn_resistance = s.learn_resistance;
   const double max_angle = world.object.max_angle;
   const double o_star = s.reference.value_or(max_angle);
   constexpr double kDeg = std::numbers::pi / 180.0;

@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "amppi/bullet/interaction_world.hpp"
 #include "amppi/bullet/plant.hpp"
 #include "amppi/runtime/runtime.hpp"
+#include "amppi/tasks/resistance_estimate.hpp"
 
 namespace amppi {
 
@@ -38,6 +40,11 @@ struct InteractionTask {
   /// The plant's parameters where they differ from the planner's model (model mismatch: a
   /// hinge stiffer than the model's, a heavier AM); empty: the plant is `world`.
   std::optional<typename World::Params> plant;
+  /// Learn the object's breakaway from the plant (ResistanceEstimator, in interaction mode):
+  /// when the plant's joint holds more torque than the model's friction allows, the planner's
+  /// model takes the friction the plant showed; empty: the model stays as given. The object's
+  /// parameters must model LearnableJoint.
+  std::optional<ResistanceEstimateSettings> learn_resistance;
 };
 
 /// One recorded controller period of a task's run.
@@ -56,6 +63,9 @@ struct TaskRun {
   std::vector<runtime::PlanRecord> plans;    ///< every plan, released or not
   runtime::RunSummary summary;               ///< counts and extremes
   std::vector<runtime::Transition> transitions;  ///< the mode changes
+  /// InteractionTask::learn_resistance: when the planner's model took a stiffer joint, and the
+  /// friction it took [s, N m].
+  std::vector<std::pair<double, double>> friction_updates;
 };
 
 /// One success criterion of a task, with why it passed or failed.
@@ -90,14 +100,39 @@ TaskRun run_task(InteractionTask<Object, Cost>& task, const SolverConfig& solver
   // called once per period, by the runtime).
   Cost current_cost = task.cost_for_mode(runtime::Mode::approach, 0.0, task.start);
   runtime::Planner<World, Cost> planner(model, current_cost, solver);
+  TaskRun run;
+  // learn_resistance: the model's joint friction from what the plant's joint held.
+  std::optional<ResistanceEstimator> learner;
+  typename World::Params learnt = task.world;
+  if (task.learn_resistance) {
+    if constexpr (LearnableJoint<typename Object::Params>) {
+      learner.emplace(joint_origin(learnt.object), joint_friction(learnt.object),
+                      joint_limits(learnt.object), *task.learn_resistance);
+    } else {
+      throw std::invalid_argument("amppi::run_task: learn_resistance needs joint_friction, "
+                                  "set_joint_friction, joint_origin and joint_limits for the "
+                                  "object's parameters (LearnableJoint)");
+    }
+  }
+  std::optional<double> last_tick;
   runtime::Runtime<World, Cost, BulletPlant<Object>> loop(
       planner, plant, model.controller(), task.modes,
       [&](runtime::Mode m, double t, const InteractionState& x) {
         current_cost = task.cost_for_mode(m, t, x);
+        const double dt = last_tick ? t - *last_tick : 0.0;
+        last_tick = t;
+        if (learner && m == runtime::Mode::interaction) {
+          if (const auto friction = learner->observe(x, *task.object_reference, dt)) {
+            if constexpr (LearnableJoint<typename Object::Params>) {
+              set_joint_friction(learnt.object, *friction);
+              planner.edit_model([params = learnt](World& w) { w = World(params); });
+              run.friction_updates.emplace_back(t, *friction);
+            }
+          }
+        }
         return current_cost;
       },
       config);
-  TaskRun run;
   loop.on_tick = [&](const runtime::TickRecord<InteractionState>& r) {
     const double o_star = *task.object_reference;
     run.samples.push_back({r.time, r.mode, r.estimate, r.reference, o_star, r.disturbed});

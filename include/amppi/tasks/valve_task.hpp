@@ -63,6 +63,12 @@ struct ValveTaskSettings {
   /// Why: a push planned for a model short of the plant's friction does not break the valve
   /// away (docs/tuning.md). 0: the model is taken as exact.
   double resistance_margin = 0.0;
+  /// Learn the valve's breakaway from the plant (InteractionTask::learn_resistance): the
+  /// planner's model takes the friction the plant's valve showed by holding the hook's torque
+  /// without turning; empty: the model stays as given. Why: a push planned for a model whose
+  /// friction is short of the plant's turns the model's valve and not the plant's, and the
+  /// planner keeps planning it (docs/tuning.md).
+  std::optional<ResistanceEstimateSettings> learn_resistance = ResistanceEstimateSettings{};
   FreeFlightWeights free_flight;  ///< approach and retreat (Table II's free-flight column)
 
   // ---- waypoints, from the wheel's geometry ----
@@ -90,6 +96,7 @@ struct ValveTaskSettings {
       detail::require_non_negative(owner, field, value);
     }
     if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
+    if (learn_resistance) learn_resistance->validate();
     if (insert_radius) detail::require_positive(owner, "insert_radius", *insert_radius);
     for (const auto& [field, value] :
          {std::pair{"hook_height", hook_height}, std::pair{"insert_depth", insert_depth}}) {
@@ -137,6 +144,7 @@ inline ValveTask make_valve_task(ValveWorldParams world, const ValveTaskSettings
   task.name = "valve";
   task.world = world;
   task.plant = plant;
+  task.learn_resistance = s.learn_resistance;
 
   ValveCost interaction_cost;
   auto& pose = interaction_cost.term<PoseCost>();
