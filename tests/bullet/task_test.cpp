@@ -258,6 +258,34 @@ TEST(ResistanceEstimator, TasksPassTheirSettingsAndObjectsTheirJoints) {
   static_assert(LearnableJoint<DoorParams> && LearnableJoint<ValveParams>);
 }
 
+TEST(ResistanceEstimator, ARunLearnsWhatThePlantsValveHoldsAndNoMore) {
+  // The model's wheel turns at 0.05 N m, the plant's holds 0.4 N m. The valve task learns by
+  // default: the hook's push on the still plant valve raises the model's friction, each raise
+  // above the last and none above what the plant's joint holds (plus the 10 % tolerance).
+  ValveWorldParams model;
+  model.object.friction = 0.05;
+  ValveWorldParams plant = model;
+  plant.object.friction = 0.4;
+  runtime::ModeRule<InteractionState> interaction;
+  interaction.max_time = 30.0;
+  ValveTask task = make_valve_task(
+      model, ValveTaskSettings{}, [](double, const InteractionState&) { return 6.0; },
+      interaction, plant);
+  SolverConfig solver = task_solver_config(4.0, 1.0);
+  solver.threads = 2;
+  runtime::RuntimeConfig rt = task_runtime_config();
+  rt.duration = 6.0;
+  const TaskRun run = run_task(task, solver, rt);
+  ASSERT_FALSE(run.friction_updates.empty());
+  double last = model.object.friction;
+  for (const auto& [t, friction] : run.friction_updates) {
+    EXPECT_GT(friction, last) << "at t = " << t;
+    EXPECT_LE(friction, 1.1 * plant.object.friction + 1e-9) << "at t = " << t;
+    last = friction;
+  }
+  EXPECT_EQ(task.plant->object.friction, 0.4);  // the plant is never edited
+}
+
 TEST(DoorTask, CriteriaSayWhyARunFailed) {
   const DoorTask door = make_door_task(DoorWorldParams{});
   TaskRun run;  // nothing happened: the approach never ended
