@@ -395,13 +395,18 @@ TEST(Solver, KeepsTheMeanWhenNoRolloutIsFinite) {
   for (double w : solver.weights()) EXPECT_EQ(w, 0.0);
 }
 
-TEST(Solver, SetCostChangesTheNextUpdate) {
+/// The double integrator driven to a goal: 200 rollouts of 20 steps of 0.05 s.
+SolverConfig goal_config() {
   SolverConfig cfg;
   cfg.rollouts = 200;
   cfg.steps = 20;
   cfg.dt = 0.05;
   cfg.noise_std = Eigen::VectorXd::Constant(1, 2.0);
-  Solver<DoubleIntegrator, GoalCost> solver(DoubleIntegrator{}, GoalCost{1.0}, cfg);
+  return cfg;
+}
+
+TEST(Solver, SetCostChangesTheNextUpdate) {
+  Solver<DoubleIntegrator, GoalCost> solver(DoubleIntegrator{}, GoalCost{1.0}, goal_config());
   solver.update(Eigen::Vector2d::Zero(), 0.0);
   EXPECT_GT(solver.inputs().front()[0], 0.0);
   solver.set_cost(GoalCost{-1.0});
@@ -426,11 +431,7 @@ struct GainIntegrator {
 };
 
 TEST(Solver, EditModelsChangesWhatTheNextUpdateSimulates) {
-  SolverConfig cfg;
-  cfg.rollouts = 200;
-  cfg.steps = 20;
-  cfg.dt = 0.05;
-  cfg.noise_std = Eigen::VectorXd::Constant(1, 2.0);
+  SolverConfig cfg = goal_config();
   cfg.caching_fraction = 0.3;
   cfg.iterations = 2;
   std::vector<std::vector<Input1>> per_threads;
