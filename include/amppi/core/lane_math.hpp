@@ -19,10 +19,12 @@ namespace amppi {
 template <int W>
 AMPPI_LANES_INLINE Lanes<W> operator/(const Lanes<W>& a, const Lanes<W>& b) noexcept {
   Lanes<W> r;
-  if constexpr (lanes_detail::kVectorExtension) {
-    r.v = a.v / b.v;
-  } else {
-    for (int l = 0; l < W; ++l) r.v[l] = a.v[l] / b.v[l];
+  for (int i = 0; i < Lanes<W>::chunks; ++i) {
+    if constexpr (lanes_detail::kVectorExtension) {
+      r.c[i] = a.c[i] / b.c[i];
+    } else {
+      for (int l = 0; l < Lanes<W>::chunk_width; ++l) r.c[i][l] = a.c[i][l] / b.c[i][l];
+    }
   }
   return r;
 }
@@ -46,9 +48,7 @@ AMPPI_LANES_INLINE double each(double x, F f) noexcept {
 }
 template <int W, class F>
 AMPPI_LANES_INLINE Lanes<W> each(const Lanes<W>& x, F f) noexcept {
-  Lanes<W> r;
-  for (int l = 0; l < W; ++l) r.v[l] = f(x.v[l]);
-  return r;
+  return Lanes<W>::generate([&](int l) { return f(x.get(l)); });
 }
 /// f(a, b) lane by lane.
 template <class F>
@@ -57,9 +57,7 @@ AMPPI_LANES_INLINE double each(double a, double b, F f) noexcept {
 }
 template <int W, class F>
 AMPPI_LANES_INLINE Lanes<W> each(const Lanes<W>& a, const Lanes<W>& b, F f) noexcept {
-  Lanes<W> r;
-  for (int l = 0; l < W; ++l) r.v[l] = f(a.v[l], b.v[l]);
-  return r;
+  return Lanes<W>::generate([&](int l) { return f(a.get(l), b.get(l)); });
 }
 
 /// The integer nearest to x (ties to even), for |x| < 2^51: adding and taking away 1.5 * 2^52
@@ -110,8 +108,32 @@ template <int W>
 AMPPI_LANES_INLINE Lanes<W> by_quadrant(const Lanes<W>& q, const Lanes<W>& s,
                                          const Lanes<W>& c) noexcept {
   Lanes<W> r;
-  for (int l = 0; l < W; ++l) r.v[l] = by_quadrant(q.v[l], s.v[l], c.v[l]);
+  for (int i = 0; i < Lanes<W>::chunks; ++i) {
+    if constexpr (lanes_detail::kVectorExtension) {
+      // Vector compares and selects (a per-lane ternary stays scalar code); unary minus flips
+      // the sign bit, as the double's does.
+      using Chunk = typename Lanes<W>::Chunk;
+      const Chunk& quadrant = q.c[i];
+      const Chunk one = Lanes<W>::broadcast(1.0).c[0], two = Lanes<W>::broadcast(2.0).c[0];
+      const Chunk three = Lanes<W>::broadcast(3.0).c[0];
+      const Chunk v = (quadrant == one) | (quadrant == three) ? c.c[i] : s.c[i];
+      r.c[i] = quadrant >= two ? -v : v;
+    } else {
+      for (int l = 0; l < Lanes<W>::chunk_width; ++l) {
+        r.c[i][l] = by_quadrant(q.c[i][l], s.c[i][l], c.c[i][l]);
+      }
+    }
+  }
   return r;
+}
+
+/// k - 1 where k > x, else k: a turn count rounded to nearest, made the floor.
+AMPPI_LANES_INLINE double floor_from_nearest(double k, double x) noexcept {
+  return k > x ? k - 1.0 : k;
+}
+template <int W>
+AMPPI_LANES_INLINE Lanes<W> floor_from_nearest(const Lanes<W>& k, const Lanes<W>& x) noexcept {
+  return select_less(x, k, k - 1.0, k);
 }
 
 /// sin(x) (quadrant_shift 0) or cos(x) (quadrant_shift 1, as sin(x + pi/2)).
@@ -166,7 +188,7 @@ AMPPI_LANES_INLINE T wrap_angle(const T& a) noexcept {
   const T shifted = a + std::numbers::pi;
   const T v = shifted * (0.5 * std::numbers::inv_pi);
   T turns = lane_math_detail::round_to_integer(v);
-  turns = lane_math_detail::each(turns, v, [](double k, double x) { return k > x ? k - 1.0 : k; });
+  turns = lane_math_detail::floor_from_nearest(turns, v);
   return ((shifted - turns * two_pi_high) - turns * two_pi_low) - std::numbers::pi;
 }
 
@@ -189,14 +211,14 @@ AMPPI_LANES_INLINE double min(double a, double b) noexcept { return b < a ? b : 
 /// The smaller, lane by lane.
 template <int W>
 AMPPI_LANES_INLINE Lanes<W> min(const Lanes<W>& a, const Lanes<W>& b) noexcept {
-  return lane_math_detail::each(a, b, [](double x, double y) { return min(x, y); });
+  return select_less(b, a, b, a);
 }
 /// The larger of a and b (a when either is NaN), for doubles or lane by lane.
 AMPPI_LANES_INLINE double max(double a, double b) noexcept { return a < b ? b : a; }
 /// The larger, lane by lane.
 template <int W>
 AMPPI_LANES_INLINE Lanes<W> max(const Lanes<W>& a, const Lanes<W>& b) noexcept {
-  return lane_math_detail::each(a, b, [](double x, double y) { return max(x, y); });
+  return select_less(a, b, b, a);
 }
 
 }  // namespace lane_math

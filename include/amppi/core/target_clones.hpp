@@ -1,5 +1,6 @@
 // AMPPI_TARGET_CLONES: function multiversioning for the few hot loops that gain from AVX2 in a
-// portable build (the normal streams, the batched free-flight step).
+// portable build (the normal streams, the solver's lane-parallel rollouts, the batched
+// free-flight step).
 //
 // In a baseline x86-64 build, GCC compiles a function marked with it twice, for AVX2 and for the
 // baseline, and the loader picks the one the CPU runs (an ifunc: GCC on x86-64 Linux only;
@@ -13,7 +14,12 @@
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && \
     !defined(__AVX2__) && !defined(__SANITIZE_THREAD__)
 #define AMPPI_TARGET_CLONES __attribute__((target_clones("avx2", "default")))
+// The AVX2 clones are what runs on any CPU of the last decade: Lanes sizes its chunks for them.
+#define AMPPI_AVX2_CLONES 1
 #else
 #define AMPPI_TARGET_CLONES
 #endif
+#endif
+#if !defined(AMPPI_AVX2_CLONES)
+#define AMPPI_AVX2_CLONES 0
 #endif

@@ -99,9 +99,9 @@ class TemplatedModel {
         const std::array<const Input*, W>& u) noexcept {
       std::array<Lanes<W>, input_size> ul;
       for (std::size_t j = 0; j < input_size; ++j) {
-        for (int l = 0; l < W; ++l) {
-          ul[j].set(l, (*u[static_cast<std::size_t>(l)])[static_cast<Eigen::Index>(j)]);
-        }
+        ul[j] = Lanes<W>::generate([&](int l) {
+          return (*u[static_cast<std::size_t>(l)])[static_cast<Eigen::Index>(j)];
+        });
       }
       return ul;
     }
