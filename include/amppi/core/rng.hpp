@@ -92,17 +92,7 @@ class NormalStream {
   static constexpr std::size_t lanes = 8;  ///< Generators stepped together.
 
   /// Seeds the lanes from key.hash(); equal keys give equal streams.
-  explicit NormalStream(const StreamKey& key) noexcept {
-    std::uint64_t z = key.hash();
-    for (std::size_t lane = 0; lane < lanes; ++lane) {
-      const std::uint64_t a = mix64(z += 0x9E3779B97F4A7C15ULL);
-      const std::uint64_t b = mix64(z += 0x9E3779B97F4A7C15ULL);
-      s0_[lane] = static_cast<std::uint32_t>(a);
-      s1_[lane] = static_cast<std::uint32_t>(a >> 32);
-      s2_[lane] = static_cast<std::uint32_t>(b);
-      s3_[lane] = static_cast<std::uint32_t>(b >> 32) | 1U;  // never the all-zero state
-    }
-  }
+  explicit NormalStream(const StreamKey& key) noexcept { seed(key.hash()); }
 
   /// Writes the stream's next n elements to out[0, n). Blocks of 16: the first 8 elements of a
   /// block are r cos(2h), the next 8 r sin(2h) of the same 8 pairs (the elements are i.i.d., so
@@ -139,6 +129,26 @@ class NormalStream {
   }
 
  private:
+  /// Seeds lane l from mix64(z + (2l + 1) golden) and mix64(z + (2l + 2) golden), the numbers
+  /// the running sum z += golden gives, written per lane so that the 16 finalisers are
+  /// independent and vectorise (AVX2 clone).
+  /// Seeding is most of a short stream's cost: a 15-step, one-input rollout draws one block.
+  AMPPI_TARGET_CLONES AMPPI_NOINLINE void seed(std::uint64_t z) noexcept {
+    constexpr std::uint64_t golden = 0x9E3779B97F4A7C15ULL;
+    alignas(64) std::uint64_t a[lanes];
+    alignas(64) std::uint64_t b[lanes];
+    for (std::size_t lane = 0; lane < lanes; ++lane) {
+      a[lane] = mix64(z + (2 * lane + 1) * golden);
+      b[lane] = mix64(z + (2 * lane + 2) * golden);
+    }
+    for (std::size_t lane = 0; lane < lanes; ++lane) {
+      s0_[lane] = static_cast<std::uint32_t>(a[lane]);
+      s1_[lane] = static_cast<std::uint32_t>(a[lane] >> 32);
+      s2_[lane] = static_cast<std::uint32_t>(b[lane]);
+      s3_[lane] = static_cast<std::uint32_t>(b[lane] >> 32) | 1U;  // never the all-zero state
+    }
+  }
+
   /// x = sqrt(x) on the eight lanes, exactly rounded as IEEE 754 requires (so the same bits
   /// everywhere). On x86 by the SSE instruction, because std::sqrt in a loop does not vectorise
   /// where it may set errno; not through Eigen, whose float sqrt is an rsqrt estimate and a
