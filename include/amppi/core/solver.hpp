@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <exception>
 #include <limits>
 #include <memory>
 #include <numeric>
@@ -564,56 +565,69 @@ class Solver {
   /// writing their costs as simulate() would: per lane, the same sums in the same order. Lanes
   /// left over in a short batch repeat the last rollout and are discarded.
   ///
-  /// Compiled for AVX2 beside the baseline (AMPPI_TARGET_CLONES), with the model's step and the
-  /// cost inlined into each version (flatten): a model written once (TemplatedModel) gets AVX2
-  /// code in a portable build without asking for it. The pendulum's rollouts ran 2.6x faster
-  /// so, its step otherwise called out of line as baseline code.
-  AMPPI_TARGET_CLONES [[gnu::flatten]] void simulate_batch(Worker& worker) {
+  /// The rollouts themselves run in roll_out_lanes, compiled for AVX2 beside the baseline.
+  void simulate_batch(Worker& worker) {
+    if (std::exception_ptr error = roll_out_lanes(worker)) std::rethrow_exception(error);
+  }
+
+  /// simulate_batch's work. Compiled for AVX2 beside the baseline (AMPPI_TARGET_CLONES), with the
+  /// model's step and the cost inlined into each version (flatten): a model written once
+  /// (TemplatedModel) gets AVX2 code in a portable build without asking for it (the pendulum's
+  /// rollouts ran 2.6x faster so, its step otherwise called out of line as baseline code).
+  /// What the model or the cost throws is caught here and returned, to be rethrown outside: with
+  /// GCC 12 an exception that leaves a function with target_clones ends in std::terminate
+  /// (runtime_test's throwing cost showed it).
+  AMPPI_TARGET_CLONES [[gnu::flatten]] std::exception_ptr roll_out_lanes(Worker& worker) noexcept {
     if constexpr (has_batch) {
-      auto& slot = worker.batch;
-      constexpr auto lanes = static_cast<std::size_t>(batch_lanes);
-      const std::size_t n = slot.pending.size();
-      std::array<const Input*, lanes> sequence;
-      std::array<State*, lanes> record{};
-      for (std::size_t l = 0; l < lanes; ++l) {
-        sequence[l] = samples_.data() + slot.pending[std::min(l, n - 1)] * steps_;
-        if (l < n) record[l] = state_record(slot.pending[l]);
-        if (record[l]) record[l][0] = x0_;
-      }
-      std::array<double, lanes> cost{};
-      std::array<const Input*, lanes> u;
-      const bool recording = config_.record_rollouts;
-      slot.batch.reset(x0_);
-      for (std::size_t i = 0; i < steps_; ++i) {
-        for (std::size_t l = 0; l < lanes; ++l) u[l] = sequence[l] + i;
-        slot.batch.step(u, config_.dt);
-        const double t = time_ + static_cast<double>(i) * config_.dt;
-        if constexpr (BatchCostFor<C, M>) {
-          const std::array<double, lanes> stage = worker.cost.stage(slot.batch, u, t);
-          // Every lane, a fixed count that vectorises (the padding lanes' sums are dropped).
-          for (std::size_t l = 0; l < lanes; ++l) cost[l] += stage[l];
-          if (recording) {
+      try {
+        auto& slot = worker.batch;
+        constexpr auto lanes = static_cast<std::size_t>(batch_lanes);
+        const std::size_t n = slot.pending.size();
+        std::array<const Input*, lanes> sequence;
+        std::array<State*, lanes> record{};
+        for (std::size_t l = 0; l < lanes; ++l) {
+          sequence[l] = samples_.data() + slot.pending[std::min(l, n - 1)] * steps_;
+          if (l < n) record[l] = state_record(slot.pending[l]);
+          if (record[l]) record[l][0] = x0_;
+        }
+        std::array<double, lanes> cost{};
+        std::array<const Input*, lanes> u;
+        const bool recording = config_.record_rollouts;
+        slot.batch.reset(x0_);
+        for (std::size_t i = 0; i < steps_; ++i) {
+          for (std::size_t l = 0; l < lanes; ++l) u[l] = sequence[l] + i;
+          slot.batch.step(u, config_.dt);
+          const double t = time_ + static_cast<double>(i) * config_.dt;
+          if constexpr (BatchCostFor<C, M>) {
+            const std::array<double, lanes> stage = worker.cost.stage(slot.batch, u, t);
+            // Every lane, a fixed count that vectorises (the padding lanes' sums are dropped).
+            for (std::size_t l = 0; l < lanes; ++l) cost[l] += stage[l];
+            if (recording) {
+              for (std::size_t l = 0; l < n; ++l) {
+                slot.batch.read(static_cast<int>(l), record[l][i + 1]);
+              }
+            }
+          } else {
             for (std::size_t l = 0; l < n; ++l) {
-              slot.batch.read(static_cast<int>(l), record[l][i + 1]);
+              slot.batch.read(static_cast<int>(l), slot.lane_state);
+              cost[l] += worker.cost.stage(slot.lane_state, *u[l], t);
+              if (record[l]) record[l][i + 1] = slot.lane_state;
             }
           }
-        } else {
-          for (std::size_t l = 0; l < n; ++l) {
-            slot.batch.read(static_cast<int>(l), slot.lane_state);
-            cost[l] += worker.cost.stage(slot.lane_state, *u[l], t);
-            if (record[l]) record[l][i + 1] = slot.lane_state;
-          }
         }
+        for (std::size_t l = 0; l < n; ++l) {
+          slot.batch.read(static_cast<int>(l), slot.lane_state);
+          cost[l] += worker.cost.terminal(slot.lane_state);
+          costs_[slot.pending[l]] = cost[l];
+        }
+        slot.pending.clear();
+      } catch (...) {
+        return std::current_exception();
       }
-      for (std::size_t l = 0; l < n; ++l) {
-        slot.batch.read(static_cast<int>(l), slot.lane_state);
-        cost[l] += worker.cost.terminal(slot.lane_state);
-        costs_[slot.pending[l]] = cost[l];
-      }
-      slot.pending.clear();
     } else {
       (void)worker;
     }
+    return nullptr;
   }
 
   /// Min, max, sum and count of block b's finite costs, into block_sums_[b].
