@@ -7,8 +7,11 @@ target_compile_options(amppi_project_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${AMPPI_WARNINGS_AS_ERRORS}>:-Werror>
   # Consumers choose their own flags (amppi is header-only); this is for measuring what the
   # code does with wider vector units (AVX2 for the noise, say). Not "native": on AVX-512
-  # machines GCC 12's own intrinsics headers warn (-Wmaybe-uninitialized) under Eigen.
-  $<$<BOOL:${AMPPI_ARCH}>:-march=${AMPPI_ARCH}>)
+  # machines GCC 12's own intrinsics headers warn (-Wmaybe-uninitialized) under Eigen. Without
+  # contraction: a fused a * b + c rounds once, so with FMA a lane would no longer equal the
+  # scalar code to the bit, which the write-once models' tests check.
+  $<$<BOOL:${AMPPI_ARCH}>:-march=${AMPPI_ARCH}>
+  $<$<BOOL:${AMPPI_ARCH}>:-ffp-contract=off>)
 
 # amppi_add_test(NAME name SOURCES a.cpp ... [LIBS lib ...] [LABELS l ...])
 function(amppi_add_test)

@@ -10,6 +10,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -67,28 +68,67 @@ TEST(LaneMath, WrapAngleMovesWholeTurnsIntoMinusPiToPi) {
   }
 }
 
-TEST(LaneMath, EveryLaneEqualsTheDoubleToTheBit) {
-  const std::vector<double> xs = test_angles();
-  for (std::size_t i = 0; i + 4 <= xs.size(); i += 4) {
-    Lanes<4> a, b;
-    for (int l = 0; l < 4; ++l) {
+// Equal bits, or both NaN (a NaN's payload is not part of the contract).
+bool same_value(double a, double b) {
+  return same_bits(a, b) || (std::isnan(a) && std::isnan(b));
+}
+
+// Every lane of every lane_math function equals the double's result, at widths of one chunk,
+// several chunks and less than a chunk (Lanes<W> holds register-sized chunks: two or four
+// doubles), on angles and on the values where selects differ: signed zeros, infinities, NaN.
+template <int W>
+void expect_every_lane_equals_the_double() {
+  std::vector<double> xs = test_angles();
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (double special : {0.0, -0.0, inf, -inf, nan, -1.0, 2.0, 1.0, 3.0}) {
+    xs.insert(xs.begin(), special);
+  }
+  for (std::size_t i = 0; i + W <= xs.size(); i += W) {
+    Lanes<W> a, b;
+    for (int l = 0; l < W; ++l) {
       a.set(l, xs[i + static_cast<std::size_t>(l)]);
       b.set(l, xs[xs.size() - 1 - i - static_cast<std::size_t>(l)] + 0.5);
     }
-    const Lanes<4> s = sin(a), c = cos(a), w = wrap_angle(a), q = a / b, m = min(a, b),
-                   M = max(a, b), r = abs(a), k = clamp(a, -1.0, 2.0);
-    for (int l = 0; l < 4; ++l) {
+    const Lanes<W> s = sin(a), c = cos(a), w = wrap_angle(a), q = a / b, m = min(a, b),
+                   M = max(a, b), r = abs(a), k = clamp(a, -1.0, 2.0), p = a * b - a;
+    for (int l = 0; l < W; ++l) {
       const double x = a.get(l), y = b.get(l);
-      ASSERT_TRUE(same_bits(s.get(l), sin(x))) << x;
-      ASSERT_TRUE(same_bits(c.get(l), cos(x))) << x;
-      ASSERT_TRUE(same_bits(w.get(l), wrap_angle(x))) << x;
-      ASSERT_TRUE(same_bits(q.get(l), x / y)) << x;
-      ASSERT_TRUE(same_bits(m.get(l), min(x, y))) << x;
-      ASSERT_TRUE(same_bits(M.get(l), max(x, y))) << x;
-      ASSERT_TRUE(same_bits(r.get(l), abs(x))) << x;
-      ASSERT_TRUE(same_bits(k.get(l), clamp(x, -1.0, 2.0))) << x;
+      ASSERT_TRUE(same_value(s.get(l), sin(x))) << W << " lanes, x = " << x;
+      ASSERT_TRUE(same_value(c.get(l), cos(x))) << W << " lanes, x = " << x;
+      ASSERT_TRUE(same_value(w.get(l), wrap_angle(x))) << W << " lanes, x = " << x;
+      ASSERT_TRUE(same_value(q.get(l), x / y)) << W << " lanes, x = " << x;
+      ASSERT_TRUE(same_value(m.get(l), min(x, y))) << W << " lanes, x = " << x << ", y = " << y;
+      ASSERT_TRUE(same_value(M.get(l), max(x, y))) << W << " lanes, x = " << x << ", y = " << y;
+      ASSERT_TRUE(same_value(r.get(l), abs(x))) << W << " lanes, x = " << x;
+      ASSERT_TRUE(same_value(k.get(l), clamp(x, -1.0, 2.0))) << W << " lanes, x = " << x;
+      ASSERT_TRUE(same_value(p.get(l), x * y - x)) << W << " lanes, x = " << x;
     }
   }
+}
+
+TEST(LaneMath, EveryLaneEqualsTheDoubleToTheBit) {
+  expect_every_lane_equals_the_double<1>();
+  expect_every_lane_equals_the_double<2>();
+  expect_every_lane_equals_the_double<4>();
+  expect_every_lane_equals_the_double<8>();
+  expect_every_lane_equals_the_double<16>();
+}
+
+TEST(LaneMath, SelectsKeepTheDoublesRulesForNanAndSignedZeros) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  Lanes<8> a = Lanes<8>::broadcast(1.0), b = Lanes<8>::broadcast(-0.0);
+  a.set(5, nan);  // a lane of the second chunk
+  b.set(6, nan);
+  const Lanes<8> m = min(a, b), M = max(a, b), k = clamp(a, -0.0, 0.5);
+  EXPECT_TRUE(std::isnan(m.get(5)));   // min(NaN, y) = NaN: the first argument
+  EXPECT_EQ(m.get(6), 1.0);            // min(x, NaN) = x
+  EXPECT_TRUE(std::signbit(m.get(0)));  // min(1, -0) = -0
+  EXPECT_TRUE(std::isnan(M.get(5)));
+  EXPECT_EQ(M.get(6), 1.0);
+  EXPECT_TRUE(std::isnan(k.get(5)));  // clamp keeps NaN
+  EXPECT_EQ(k.get(0), 0.5);
+  EXPECT_EQ(Lanes<8>::chunks * Lanes<8>::chunk_width, 8);
 }
 
 static_assert(Model<PendulumOnce> && BatchModel<PendulumOnce>);
