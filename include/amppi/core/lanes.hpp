@@ -64,14 +64,22 @@ struct Lanes {
   static constexpr int chunks = W / chunk_width;  ///< Number of chunks.
   /// One chunk's storage: chunk_width doubles, a vector where the compiler has vector types.
   using Chunk = typename lanes_detail::Chunk<chunk_width>::type;
-  Chunk c[chunks]{};  ///< The lanes: lane l is c[l / chunk_width][l % chunk_width].
+  Chunk c[chunks];  ///< The lanes: lane l is c[l / chunk_width][l % chunk_width].
 
+// Lane writes into a Lanes not yet written whole: GCC 12 takes each for a read of the rest of
+// its vector and warns (-Wmaybe-uninitialized) at the caller; writing the lanes into r is also
+// what lets it emit one broadcast (a zeroed vector filled in made the free-flight step 10 %
+// slower), so the warning is silenced for broadcast, generate and set, not worked around.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
   /// All lanes set to x.
   AMPPI_LANES_INLINE static Lanes broadcast(double x) noexcept {
-    Chunk chunk{};  // filled here, then copied whole (GCC 12 warns of lane writes into r)
-    for (int l = 0; l < chunk_width; ++l) chunk[l] = x;
     Lanes r;
-    for (int i = 0; i < chunks; ++i) r.c[i] = chunk;
+    for (int i = 0; i < chunks; ++i) {
+      for (int l = 0; l < chunk_width; ++l) r.c[i][l] = x;
+    }
     return r;
   }
   /// Lane l set to f(l), for every lane.
@@ -79,9 +87,7 @@ struct Lanes {
   AMPPI_LANES_INLINE static Lanes generate(F f) noexcept(noexcept(f(0))) {
     Lanes r;
     for (int i = 0; i < chunks; ++i) {
-      Chunk chunk{};  // filled here, then copied whole (GCC 12 warns of lane writes into r)
-      for (int l = 0; l < chunk_width; ++l) chunk[l] = f(i * chunk_width + l);
-      r.c[i] = chunk;
+      for (int l = 0; l < chunk_width; ++l) r.c[i][l] = f(i * chunk_width + l);
     }
     return r;
   }
@@ -91,6 +97,9 @@ struct Lanes {
   }
   /// Sets lane l.
   AMPPI_LANES_INLINE void set(int l, double x) noexcept { c[l / chunk_width][l % chunk_width] = x; }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 #define AMPPI_LANES_BINARY(op)                                                          \
   AMPPI_LANES_INLINE friend Lanes operator op(const Lanes& a, const Lanes& b) noexcept { \
