@@ -572,8 +572,9 @@ class Solver {
 
   /// simulate_batch's work. Compiled for AVX2 beside the baseline (AMPPI_TARGET_CLONES), with the
   /// model's step and the cost inlined into each version (flatten): a model written once
-  /// (TemplatedModel) gets AVX2 code in a portable build without asking for it (the pendulum's
-  /// rollouts ran 2.6x faster so, its step otherwise called out of line as baseline code).
+  /// (TemplatedModel) gets AVX2 code in a portable build without asking for it; otherwise its
+  /// step is called out of line as baseline code (the pendulum's rollouts at 4 lanes: 165 us
+  /// per 1000 so, 100 us with it).
   /// What the model or the cost throws is caught here and returned, to be rethrown outside: with
   /// GCC 12 an exception that leaves a function with target_clones ends in std::terminate
   /// (runtime_test's throwing cost showed it).
