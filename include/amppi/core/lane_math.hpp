@@ -15,30 +15,6 @@
 
 namespace amppi {
 
-/// a / b, lane by lane (IEEE division: the scalar's result in every lane).
-template <int W>
-AMPPI_LANES_INLINE Lanes<W> operator/(const Lanes<W>& a, const Lanes<W>& b) noexcept {
-  Lanes<W> r;
-  for (int i = 0; i < Lanes<W>::chunks; ++i) {
-    if constexpr (lanes_detail::kVectorExtension) {
-      r.c[i] = a.c[i] / b.c[i];
-    } else {
-      for (int l = 0; l < Lanes<W>::chunk_width; ++l) r.c[i][l] = a.c[i][l] / b.c[i][l];
-    }
-  }
-  return r;
-}
-/// a / b for a double divisor.
-template <int W>
-AMPPI_LANES_INLINE Lanes<W> operator/(const Lanes<W>& a, double b) noexcept {
-  return a / Lanes<W>::broadcast(b);
-}
-/// a / b for a double dividend.
-template <int W>
-AMPPI_LANES_INLINE Lanes<W> operator/(double a, const Lanes<W>& b) noexcept {
-  return Lanes<W>::broadcast(a) / b;
-}
-
 namespace lane_math_detail {
 
 /// f applied to every lane of x (to x itself for a double).

@@ -122,6 +122,7 @@ struct Lanes {
   AMPPI_LANES_BINARY(+)
   AMPPI_LANES_BINARY(-)
   AMPPI_LANES_BINARY(*)
+  AMPPI_LANES_BINARY(/)  // IEEE division: the scalar's quotient in every lane
 #undef AMPPI_LANES_BINARY
 
   /// -a, lane by lane.

@@ -26,9 +26,12 @@
 
 namespace amppi {
 
+/// SplitMix64's increment: the odd integer nearest 2^64 / golden ratio.
+inline constexpr std::uint64_t kSplitMixIncrement = 0x9E3779B97F4A7C15ULL;
+
 /// SplitMix64's finaliser: a bijective 64-bit mixer (Steele, Lea, Flood 2014).
 [[nodiscard]] constexpr std::uint64_t mix64(std::uint64_t z) noexcept {
-  z += 0x9E3779B97F4A7C15ULL;
+  z += kSplitMixIncrement;
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
   return z ^ (z >> 31);
@@ -134,7 +137,7 @@ class NormalStream {
   /// independent and vectorise (AVX2 clone).
   /// Seeding is most of a short stream's cost: a 15-step, one-input rollout draws one block.
   AMPPI_TARGET_CLONES AMPPI_NOINLINE void seed(std::uint64_t z) noexcept {
-    constexpr std::uint64_t golden = 0x9E3779B97F4A7C15ULL;
+    constexpr std::uint64_t golden = kSplitMixIncrement;
     alignas(64) std::uint64_t a[lanes];
     alignas(64) std::uint64_t b[lanes];
     for (std::size_t lane = 0; lane < lanes; ++lane) {

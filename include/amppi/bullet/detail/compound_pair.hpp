@@ -23,6 +23,7 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
         count0_(compound(a).getNumChildShapes()),
         count1_(compound(b).getNumChildShapes()) {
     slots_.resize(count0_ * count1_, nullptr);
+    may_have_contacts_.resize(count0_ * count1_, false);
     // Compound a's children in its own frame: fixed.
     const btCompoundShape& shape0 = compound(a);
     min0_.resize(count0_, btVector3(0.0, 0.0, 0.0));
@@ -39,6 +40,8 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
     min1_.resize(count1_, btVector3(0.0, 0.0, 0.0));
     max1_.resize(count1_, btVector3(0.0, 0.0, 0.0));
     near1_.resize(count1_, false);
+    world1_.resize(count1_, btTransform::getIdentity());
+    world1_known_.resize(count1_, false);
     scratch_.reserve(4);
   }
   CompoundPairAlgorithm(const CompoundPairAlgorithm&) = delete;
@@ -54,31 +57,48 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
 
   /// Child boxes are compared in the frame of compound a, so which child pairs are tested (and
   /// hence which speculative contacts exist) depends only on the two bodies' relative pose, not
-  /// on where the scene sits in the world.
+  /// on where the scene sits in the world. A child's world transform is computed once per call,
+  /// when a first pair needs it, and a child pair that has not been processed since its contacts
+  /// were last dropped is not visited again when its boxes part (its manifold is empty).
   void processCollision(const btCollisionObjectWrapper* a, const btCollisionObjectWrapper* b,
                         const btDispatcherInfo& info, btManifoldResult* out) override {
     const btCompoundShape& shape0 = compound(a);
     const btCompoundShape& shape1 = compound(b);
-    const btTransform b_in_a = a->getWorldTransform().inverseTimes(b->getWorldTransform());
+    const btTransform& world0 = a->getWorldTransform();
+    const btTransform& world1 = b->getWorldTransform();
+    const btTransform b_in_a = world0.inverseTimes(world1);
     for (int j = 0; j < count1_; ++j) {
       shape1.getChildShape(j)->getAabb(b_in_a * shape1.getChildTransform(j), min1_[j], max1_[j]);
       near1_[j] = TestAabbAgainstAabb2(all_min0_, all_max0_, min1_[j], max1_[j]);
+      world1_known_[j] = false;
     }
     const btCollisionObjectWrapper* saved0 = out->getBody0Wrap();
     const btCollisionObjectWrapper* saved1 = out->getBody1Wrap();
     for (int i = 0; i < count0_; ++i) {
+      btTransform t0;
+      bool t0_known = false;
       for (int j = 0; j < count1_; ++j) {
-        btCollisionAlgorithm*& slot = slots_[i * count1_ + j];
+        const int s = i * count1_ + j;
         if (!near1_[j] || !TestAabbAgainstAabb2(min0_[i], max0_[i], min1_[j], max1_[j])) {
-          if (slot) drop_contacts(*slot);
+          if (may_have_contacts_[s]) {
+            drop_contacts(*slots_[s]);
+            may_have_contacts_[s] = false;
+          }
           continue;
         }
-        const btTransform t0 = a->getWorldTransform() * shape0.getChildTransform(i);
-        const btTransform t1 = b->getWorldTransform() * shape1.getChildTransform(j);
+        if (!t0_known) {
+          t0 = world0 * shape0.getChildTransform(i);
+          t0_known = true;
+        }
+        if (!world1_known_[j]) {
+          world1_[j] = world1 * shape1.getChildTransform(j);
+          world1_known_[j] = true;
+        }
         const btCollisionObjectWrapper child0(a, shape0.getChildShape(i), a->getCollisionObject(),
                                               t0, -1, i);
         const btCollisionObjectWrapper child1(b, shape1.getChildShape(j), b->getCollisionObject(),
-                                              t1, -1, j);
+                                              world1_[j], -1, j);
+        btCollisionAlgorithm*& slot = slots_[s];
         if (!slot) {
           slot = m_dispatcher->findAlgorithm(&child0, &child1, nullptr, BT_CONTACT_POINT_ALGORITHMS);
         }
@@ -87,6 +107,7 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
         out->setShapeIdentifiersA(-1, i);
         out->setShapeIdentifiersB(-1, j);
         slot->processCollision(&child0, &child1, info, out);
+        may_have_contacts_[s] = true;
       }
     }
     out->setBody0Wrap(saved0);
@@ -131,6 +152,11 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
   btAlignedObjectArray<btVector3> min0_, max0_, min1_, max1_;  // child boxes in a's frame
   btVector3 all_min0_{0.0, 0.0, 0.0}, all_max0_{0.0, 0.0, 0.0};  // all of a's children
   btAlignedObjectArray<bool> near1_;                             // b's child meets that box
+  btAlignedObjectArray<btTransform> world1_;                     // b's children in the world
+  btAlignedObjectArray<bool> world1_known_;                      // world1_[j] is this call's
+  // Whether the child pair's manifold may hold points: set when the pair is processed, cleared
+  // when its contacts are dropped (Bullet adds points to a manifold only in processCollision).
+  btAlignedObjectArray<bool> may_have_contacts_;
   btManifoldArray scratch_;
 };
 

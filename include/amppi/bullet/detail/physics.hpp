@@ -14,6 +14,7 @@
 #pragma once
 
 #include <algorithm>
+#include <initializer_list>
 #include <tuple>
 #include <utility>
 
@@ -136,15 +137,16 @@ class Dispatcher final : public btCollisionDispatcher {
 /// The narrowphase of a pair whose bounding boxes (grown by Bullet's contact threshold) are
 /// apart is skipped, and the pair's cached contacts are dropped: far pairs then cost a box
 /// test, not the compound algorithms' child traversal (the AM against the floor plane would
-/// otherwise test every child every step).
+/// otherwise test every child every step). The boxes are the proxies', which
+/// SteppedWorld::updateAabbs sets once per substep (a static object's is its box when added).
 inline void near_callback(btBroadphasePair& pair, btCollisionDispatcher& dispatcher,
                           const btDispatcherInfo& info) {
   const auto* a = static_cast<const btCollisionObject*>(pair.m_pProxy0->m_clientObject);
   const auto* b = static_cast<const btCollisionObject*>(pair.m_pProxy1->m_clientObject);
   if (b->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE) std::swap(a, b);
   const btScalar margin = gContactBreakingThreshold;
-  btVector3 lo, hi;
-  b->getCollisionShape()->getAabb(b->getWorldTransform(), lo, hi);
+  const btVector3& lo = b->getBroadphaseHandle()->m_aabbMin;
+  const btVector3& hi = b->getBroadphaseHandle()->m_aabbMax;
   bool apart = false;
   if (a->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE) {
     const auto* plane = static_cast<const btStaticPlaneShape*>(a->getCollisionShape());
@@ -156,8 +158,8 @@ inline void near_callback(btBroadphasePair& pair, btCollisionDispatcher& dispatc
                            n.z() > 0 ? lo.z() : hi.z());
     apart = n.dot(corner) - c > margin;
   } else {
-    btVector3 lo_a, hi_a;
-    a->getCollisionShape()->getAabb(a->getWorldTransform(), lo_a, hi_a);
+    const btVector3& lo_a = a->getBroadphaseHandle()->m_aabbMin;
+    const btVector3& hi_a = a->getBroadphaseHandle()->m_aabbMax;
     const btVector3 grow(margin, margin, margin);
     apart = !TestAabbAgainstAabb2(lo_a - grow, hi_a + grow, lo, hi);
   }
@@ -190,9 +192,10 @@ class ObjectJoint {
 };
 
 /// btDiscreteDynamicsWorld's machinery driven one substep at a time by single_step(), which
-/// runs collision detection, the constraint solver and the integration, and nothing else: no
-/// AABB update (the fixed-pair broadphase needs none; the compound algorithms compute their own
-/// child bounds), no motion prediction (it only serves continuous collision detection, which is
+/// runs collision detection, the constraint solver and the integration, and nothing else: the
+/// AABB update sets the two dynamic bodies' boxes, unpadded, for near_callback (the fixed-pair
+/// broadphase needs none; the compound algorithms compute their own child bounds), no motion
+/// prediction (it only serves continuous collision detection, which is
 /// off, and body damping, which is zero), no island or sleeping bookkeeping (bodies never sleep;
 /// the world is one island). The non-empty manifolds go to the solver in a canonical order: by
 /// the two bodies, then by the compound child indices of their first point (each child pair
@@ -200,9 +203,10 @@ class ObjectJoint {
 /// the bodies' velocities take the step's forces as the solver would give them, without it.
 class SteppedWorld final : public btDiscreteDynamicsWorld {
  public:
-  SteppedWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase,
+  SteppedWorld(btCollisionDispatcher* dispatcher, btBroadphaseInterface* broadphase,
                btConstraintSolver* solver, btCollisionConfiguration* configuration)
-      : btDiscreteDynamicsWorld(dispatcher, broadphase, solver, configuration) {
+      : btDiscreteDynamicsWorld(dispatcher, broadphase, solver, configuration),
+        collision_dispatcher_(dispatcher) {
     manifolds_.reserve(64);
     bodies_.reserve(2);
   }
@@ -219,12 +223,14 @@ class SteppedWorld final : public btDiscreteDynamicsWorld {
   }
 
   /// One substep of length h: forces applied so far act over it (callers clear them after).
+  /// The pairs are visited in the pair cache's order, as dispatchAllCollisionPairs would.
   void single_step(btScalar h) {
     btDispatcherInfo& info = getDispatchInfo();
     info.m_timeStep = h;
     info.m_stepCount = 0;
-    btDispatcher* dispatcher = getDispatcher();
-    dispatcher->dispatchAllCollisionPairs(getPairCache(), info, dispatcher);
+    updateAabbs();
+    btBroadphasePairArray& pairs = getPairCache()->getOverlappingPairArray();
+    for (int i = 0; i < pairs.size(); ++i) near_callback(pairs[i], *collision_dispatcher_, info);
     getSolverInfo().m_timeStep = h;
     solveConstraints(getSolverInfo());
     integrateTransformsInternal(&manipulator_, 1, h);
@@ -245,7 +251,15 @@ class SteppedWorld final : public btDiscreteDynamicsWorld {
   }
 
  protected:
-  void updateAabbs() override {}
+  /// The two dynamic bodies' boxes into their proxies, each once per substep.
+  void updateAabbs() override {
+    for (btRigidBody* body : {manipulator_, object_}) {
+      if (body == nullptr) continue;  // before set_dynamic_bodies
+      btBroadphaseProxy& proxy = *body->getBroadphaseHandle();
+      body->getCollisionShape()->getAabb(body->getWorldTransform(), proxy.m_aabbMin,
+                                         proxy.m_aabbMax);
+    }
+  }
 
   void solveConstraints(btContactSolverInfo& info) override {
     btDispatcher* dispatcher = getDispatcher();
@@ -296,6 +310,7 @@ class SteppedWorld final : public btDiscreteDynamicsWorld {
             p.m_partId0, p.m_partId1};
   }
 
+  btCollisionDispatcher* collision_dispatcher_;
   btRigidBody* manipulator_ = nullptr;
   btRigidBody* object_ = nullptr;
   ObjectJoint* joint_ = nullptr;
