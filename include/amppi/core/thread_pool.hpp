@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <exception>
@@ -35,9 +36,10 @@ namespace amppi {
 /// did them. A worker the operating system has not run yet (descheduled by another process, or
 /// still waking up) finds its range taken by the others and joins a later call; only a chunk
 /// already started is waited for. So with one core taken by another program, two workers are
-/// never much slower than one. Workers spin briefly before sleeping, which keeps the fork/join
-/// latency at a few microseconds between the solver's phases without burning a core while the
-/// solver is idle. One call at a time: the pool is not meant to be shared between callers.
+/// never much slower than one. Workers and the caller poll for up to a millisecond before
+/// sleeping (yielding the core to any other runnable thread after the first ~20 us), which
+/// keeps the fork/join latency at a few microseconds between the solver's phases without
+/// burning a core while the solver is idle. One call at a time: the pool is not meant to be shared between callers.
 class ThreadPool {
  public:
   /// Starts workers - 1 threads. Throws std::invalid_argument if `workers` < 1.
@@ -145,12 +147,11 @@ class ThreadPool {
     wake_.notify_all();
     run(generation, 0);
     // Join: wait for the chunks others have started, never for a worker that has not started.
-    // Briefly spinning, then blocked: a worker preempted inside its chunk by another process
-    // can then be run on this core instead of waiting for its time slice behind that process
-    // (whether the kernel moves it is the kernel's choice).
-    for (int spin = 0; spin < kPauses && undone_.load(std::memory_order_acquire) != 0; ++spin) {
-      cpu_relax();
-    }
+    // Spinning, then blocked: the caller usually waits for the tail of one rollout, and a
+    // blocked thread wakes tens of microseconds after it is notified. A worker preempted inside
+    // its chunk by another process can run on this core once the caller blocks (whether the
+    // kernel moves it is the kernel's choice).
+    spin_until([&] { return undone_.load(std::memory_order_acquire) == 0; }, kJoinYieldBudget);
     for (std::uint32_t left = undone_.load(std::memory_order_acquire); left != 0;
          left = undone_.load(std::memory_order_acquire)) {
       undone_.wait(left, std::memory_order_acquire);
@@ -241,16 +242,15 @@ class ThreadPool {
   void worker_loop(int worker) {
     std::uint64_t seen = 0;
     for (;;) {
-      // Spin a little (the solver forks several times per iteration), then sleep.
-      std::uint64_t gen = generation_.load(std::memory_order_acquire);
-      for (int spin = 0; gen == seen && spin < kPauses + kYields; ++spin) {
-        if (spin < kPauses) {
-          cpu_relax();
-        } else {
-          std::this_thread::yield();
-        }
-        gen = generation_.load(std::memory_order_acquire);
-      }
+      // Spin (the solver forks several times per iteration, and a worker done early waits
+      // for the others' last chunk and the caller's serial step), then sleep.
+      std::uint64_t gen = seen;
+      spin_until(
+          [&] {
+            gen = generation_.load(std::memory_order_acquire);
+            return gen != seen;
+          },
+          kWorkerYieldBudget);
       if (gen == seen) {
         std::unique_lock lock(mutex_);
         wake_.wait(lock, [&] { return generation_.load(std::memory_order_acquire) != seen; });
@@ -263,11 +263,31 @@ class ThreadPool {
     }
   }
 
-  // Waiting: first kPauses polls with a pause between them (~10 us: the solver's phases follow
-  // each other that closely, and a sched_yield costs a system call each time), then kYields
-  // polls with sched_yield, then sleep on the condition variable.
+  // Waiting: first kPauses polls with a pause between them (~20 us on this project's machines:
+  // the solver's phases follow each other that closely, and a sched_yield costs a system call
+  // each time), then polls with sched_yield (which lets any other runnable thread have the
+  // core) until the budget has passed since the wait began, then block. Measured on the
+  // paper's door update (2 workers, ~0.3 ms rollouts, 10 phases per update): with 20 yields
+  // (~50 us) the worker slept in most phases and started each one ~40 us late, and the caller
+  // slept at most joins; with 1 ms budgets the worker starts within ~1 us, and the update takes
+  // 1-3 % less. Idle, the pool burns at most one budget per thread before it sleeps.
   static constexpr int kPauses = 1000;
-  static constexpr int kYields = 20;
+  static constexpr std::chrono::microseconds kWorkerYieldBudget{1000};
+  static constexpr std::chrono::microseconds kJoinYieldBudget{1000};
+
+  /// Polls done() with pauses, then with sched_yield until `budget` has passed; returns early
+  /// once done() is true.
+  template <class Done>
+  static void spin_until(Done&& done, std::chrono::microseconds budget) {
+    for (int spin = 0; spin < kPauses; ++spin) {
+      if (done()) return;
+      cpu_relax();
+    }
+    const auto start = std::chrono::steady_clock::now();
+    while (!done() && std::chrono::steady_clock::now() - start < budget) {
+      std::this_thread::yield();
+    }
+  }
 
   static void cpu_relax() noexcept {
 #if defined(__x86_64__) || defined(__i386__)
