@@ -313,19 +313,48 @@ BENCHMARK(BM_DoorSolverRollouts)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
+/// The door world without its SnapshotModel members: every rollout simulates the held steps
+/// from x0 itself, as before the solver shared them (the same plans to the bit).
+struct DoorWorldFromX0 {
+  using State = InteractionState;
+  using Input = Vector6d;
+  DoorWorld world;
+  void reset(const State& x) { world.reset(x); }
+  void step(const Input& u, double dt) { world.step(u, dt); }
+  const State& state() const { return world.state(); }
+};
+static_assert(SnapshotModel<DoorWorld> && !SnapshotModel<DoorWorldFromX0>);
+
 /// The paper's update: 20 rollouts x 10 iterations x 66 steps from the hook engaged behind the
 /// handle, the planner running as in the loop (a new update every 0.1 s of plan time from the
 /// same start, so the warm start shifts and the cache is re-simulated). Reports the median and
 /// the 90th percentile of the update time over the iterations. grip: 0, the hook rolled in
 /// between the standoffs (the paper's insertion); 1, dropped in behind the bar's top (the door
-/// example's).
-void BM_PaperUpdate(benchmark::State& state) {
+/// example's); 2, pulling the handle, in contact from the first step (the door example's
+/// interaction). snapshots: 1, the held steps (7 of 66) simulated once per worker and update
+/// (SnapshotModel); 0, by every rollout.
+// GCC 12 reports DoorCost's disengaged std::optional<Eigen::Vector3d> as maybe read
+// uninitialized when the solver copies the cost (a known false positive of optional's copy).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+template <class World>
+void paper_update(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
-  DoorWorld model;
-  const InteractionState x0 = state.range(1) == 0 ? testing::hooked_door_state(model)
-                                                  : testing::dropped_in_door_state(model);
+  World model;
+  DoorWorld& world = [&]() -> DoorWorld& {
+    if constexpr (std::is_same_v<World, DoorWorld>) {
+      return model;
+    } else {
+      return model.world;
+    }
+  }();
+  const InteractionState x0 = state.range(1) == 0   ? testing::hooked_door_state(world)
+                              : state.range(1) == 1 ? testing::dropped_in_door_state(world)
+                                                    : testing::pulling_door_state(world);
   model.reset(x0);
-  Solver<DoorWorld, DoorCost> solver(model, DoorCost{}, paper_config(20, 10, threads));
+  Solver<World, DoorCost> solver(model, DoorCost{}, paper_config(20, 10, threads));
   std::vector<double> ms;
   ms.reserve(1000);
   double t = 0.0;
@@ -342,9 +371,21 @@ void BM_PaperUpdate(benchmark::State& state) {
   state.counters["p90_ms"] = ms[ms.size() * 9 / 10];
   state.counters["contact"] = solver.rollout()[kHorizon / 2].hook_contact ? 1.0 : 0.0;
 }
-BENCHMARK(BM_PaperUpdate)->ArgNames({"threads", "grip"})
-    ->Args({1, 0})->Args({2, 0})->Args({1, 1})->Args({2, 1})->UseRealTime()
-    ->Unit(benchmark::kMillisecond)->MinTime(3.0);
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+void BM_PaperUpdate(benchmark::State& state) {
+  if (state.range(2) == 1) {
+    paper_update<DoorWorld>(state);
+  } else {
+    paper_update<DoorWorldFromX0>(state);
+  }
+}
+BENCHMARK(BM_PaperUpdate)->ArgNames({"threads", "grip", "snapshots"})
+    ->Args({1, 0, 1})->Args({2, 0, 1})->Args({1, 1, 1})->Args({2, 1, 1})
+    ->Args({1, 1, 0})->Args({2, 1, 0})
+    ->Args({1, 2, 1})->Args({2, 2, 1})->Args({1, 2, 0})->Args({2, 2, 0})
+    ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 }  // namespace
 BENCHMARK_MAIN();

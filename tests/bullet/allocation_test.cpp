@@ -1,5 +1,6 @@
-// A rollout step allocates nothing once the world has seen contacts of each kind: Bullet's own
-// allocations (counted through btAlignedAllocSetCustom) and C++ ones (a counting operator new).
+// A rollout step (and a snapshot's save and restore) allocates nothing once the world has seen
+// contacts of each kind: Bullet's own allocations (counted through btAlignedAllocSetCustom) and
+// C++ ones (a counting operator new).
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -38,12 +39,16 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 namespace amppi {
 namespace {
 
-/// Rolls out u from x0; counts the steps with any contact.
+/// Rolls out u from x0, saving and restoring the world after step 7 as the solver does after
+/// the held steps; counts the steps with any contact.
 template <class World>
 int roll_out(World& world, const InteractionState& x0, const std::vector<Vector6d>& u) {
+  static typename World::Snapshot snapshot;  // allocates at its first save only
   world.reset(x0);
   int touching = 0;
-  for (const Vector6d& a : u) {
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    if (i == 7 && world.save(snapshot)) world.restore(snapshot);
+    const Vector6d& a = u[i];
     world.step(a, 0.015);
     touching += world.state().hook_contact || world.state().unwanted_contact ? 1 : 0;
   }

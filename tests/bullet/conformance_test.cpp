@@ -1,6 +1,6 @@
 // One Model conformance suite, run over both Bullet worlds: the Model concept, exact reset
-// (a rollout is bit-identical after thirty others, and in a freshly built world), independent
-// copies, copy assignment, and finite outputs.
+// (a rollout is bit-identical after thirty others, and in a freshly built world), exact
+// snapshots (SnapshotModel), independent copies, copy assignment, and finite outputs.
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -16,6 +16,7 @@ namespace {
 static_assert(Model<DoorWorld>, "DoorWorld must be an amppi::Model");
 static_assert(Model<ValveWorld>, "ValveWorld must be an amppi::Model");
 static_assert(detail::check_model<DoorWorld>() && detail::check_model<ValveWorld>());
+static_assert(SnapshotModel<DoorWorld> && SnapshotModel<ValveWorld>);
 
 constexpr double kDt = 0.015;
 constexpr int kSteps = 66;
@@ -83,6 +84,51 @@ TYPED_TEST(WorldConformance, RolloutAfterThirtyOthersIsBitIdenticalAndMatchesAFr
   TypeParam fresh;
   const auto in_fresh = roll_out(fresh, x0, u_a);
   expect_identical(first, in_fresh);
+}
+
+TYPED_TEST(WorldConformance, RestoreResumesARolloutInContactToTheBit) {
+  TypeParam world;
+  const InteractionState x0 = engaged(world);
+  const std::vector<Vector6d> u = testing::random_inputs(1, kSteps);
+  const auto straight = roll_out(world, x0, u);
+  // Saved at several points of the horizon, in contact or not, each resumed after other
+  // rollouts have filled the contact caches with points of their own.
+  int saved_in_contact = 0;
+  for (const int at : {1, 4, 7, 12, 20, 30, 40, 55}) {
+    world.reset(x0);
+    for (int i = 0; i < at; ++i) world.step(u[static_cast<std::size_t>(i)], kDt);
+    typename TypeParam::Snapshot snapshot;
+    ASSERT_TRUE(world.save(snapshot)) << "saved after step " << at;
+    saved_in_contact += world.state().hook_contact ? 1 : 0;
+    for (unsigned k = 0; k < 3; ++k) roll_out(world, x0, testing::random_inputs(200 + k, kSteps, 2.0));
+    world.restore(snapshot);
+    ASSERT_TRUE(testing::identical(world.state(), straight[static_cast<std::size_t>(at - 1)]));
+    for (int i = at; i < kSteps; ++i) {
+      world.step(u[static_cast<std::size_t>(i)], kDt);
+      ASSERT_TRUE(testing::identical(world.state(), straight[static_cast<std::size_t>(i)]))
+          << "saved after step " << at << ", first difference at step " << i;
+    }
+  }
+  EXPECT_GE(saved_in_contact, 2) << "the test should save while the hook touches the object";
+}
+
+TYPED_TEST(WorldConformance, ASaveOnTheFloorFailsAndLeavesTheWorldAlone) {
+  typename TypeParam::Params p;
+  TypeParam probe;
+  const InteractionState hover = probe.hover_state(0.3);
+  p.physics.floor_height = hover.body.position.z() - 0.5 * p.geometry.body_height - 0.002;
+  TypeParam world(p);
+  Vector6d down = Vector6d::Zero();
+  down[2] = -2.0;  // the reference sinks: the platform lands on the floor 2 mm below it
+  const std::vector<Vector6d> u(20, down);
+  const auto straight = roll_out(world, hover, u);
+  ASSERT_TRUE(straight[9].unwanted_contact) << "the platform should be on the floor";
+  world.reset(hover);
+  for (int i = 0; i < 10; ++i) world.step(u[static_cast<std::size_t>(i)], kDt);
+  typename TypeParam::Snapshot snapshot;
+  EXPECT_FALSE(world.save(snapshot));
+  for (int i = 10; i < 20; ++i) world.step(u[static_cast<std::size_t>(i)], kDt);
+  EXPECT_TRUE(testing::identical(world.state(), straight.back()));
 }
 
 TYPED_TEST(WorldConformance, CopiesAreIndependent) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -625,6 +626,89 @@ TEST(Solver, CostsWhoseRangeOverflowsStillGiveFiniteWeights) {
     for (const auto& u : solver.inputs()) EXPECT_TRUE(std::isfinite(u[0])) << static_cast<int>(weighting);
     // The weight is on the rollouts that end moving backwards (-1.5e308).
     EXPECT_LT(solver.rollout().back()[1], 0.0) << static_cast<int>(weighting);
+  }
+}
+
+/// A double integrator with a hidden memory of its inputs (like a simulator's cached contacts):
+/// the state does not say what the next step does, so only a full snapshot can resume it.
+struct StickyIntegrator {
+  using State = Eigen::Vector2d;
+  using Input = Eigen::Matrix<double, 1, 1>;
+  static inline std::atomic<long> steps{0};  // over every copy
+  State x = State::Zero();
+  double memory = 0.0;
+  void reset(const State& s) {
+    x = s;
+    memory = 0.0;
+  }
+  void step(const Input& u, double dt) {
+    ++steps;
+    memory = 0.5 * memory + u[0];
+    x[0] += x[1] * dt;
+    x[1] += memory * dt;
+  }
+  [[nodiscard]] const State& state() const { return x; }
+};
+
+/// The same model as a SnapshotModel; `can_save` false makes every save fail.
+struct StickyWithSnapshots : StickyIntegrator {
+  struct Snapshot {
+    State x = State::Zero();
+    double memory = 0.0;
+  };
+  bool can_save = true;
+  bool save(Snapshot& s) const {
+    s.x = x;
+    s.memory = memory;
+    return can_save;
+  }
+  void restore(const Snapshot& s) {
+    x = s.x;
+    memory = s.memory;
+  }
+};
+static_assert(SnapshotModel<StickyWithSnapshots> && !SnapshotModel<StickyIntegrator>);
+
+/// Five updates with a hold window of three steps; every output of each, and the model steps.
+template <class M>
+std::vector<double> sticky_outputs(int threads, const M& model, long& steps) {
+  SolverConfig cfg = goal_config();
+  cfg.rollouts = 60;
+  cfg.iterations = 3;
+  cfg.caching_fraction = 0.2;
+  cfg.record_rollouts = true;
+  cfg.threads = threads;
+  Solver<M, GoalCost> solver(model, GoalCost{1.0}, cfg);
+  Eigen::Vector2d x(0.0, 0.0);
+  std::vector<double> out;
+  StickyIntegrator::steps = 0;
+  for (int i = 0; i < 5; ++i) {
+    solver.update(x, 0.05 * i, 0.05 * i + 0.15);
+    EXPECT_EQ(solver.hold_steps(), 3u);
+    for (const auto& u : solver.inputs()) out.push_back(u[0]);
+    for (const auto& s : solver.rollout()) out.insert(out.end(), {s[0], s[1]});
+    out.push_back(solver.rollout_cost());
+    for (std::size_t k = 0; k < 60; ++k) {
+      out.push_back(solver.costs()[k]);
+      for (const auto& s : solver.sample_states(k)) out.push_back(s[1]);
+    }
+    x += Eigen::Vector2d(0.01, 0.02);
+  }
+  steps = StickyIntegrator::steps;
+  return out;
+}
+
+TEST(Solver, StartsTheRolloutsOfASnapshotModelAfterTheHeldStepsToTheBit) {
+  long plain_steps = 0, shared_steps = 0, failing_steps = 0;
+  const std::vector<double> plain = sticky_outputs(1, StickyIntegrator{}, plain_steps);
+  for (int threads : {1, 3}) {
+    EXPECT_TRUE(bitwise_equal(plain, sticky_outputs(threads, StickyWithSnapshots{}, shared_steps)))
+        << threads << " threads";
+    // Each worker runs the 3 held steps once per update instead of once per rollout.
+    EXPECT_LT(shared_steps, plain_steps - 5 * 3 * (3 * 60 - 2 * threads));
+    StickyWithSnapshots failing;
+    failing.can_save = false;  // the solver must roll out from x0 then
+    EXPECT_TRUE(bitwise_equal(plain, sticky_outputs(threads, failing, failing_steps)));
   }
 }
 

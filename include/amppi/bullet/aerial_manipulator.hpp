@@ -102,6 +102,14 @@ class ManipulatorBody {
     body_->updateInertiaTensor();
   }
 
+  /// The body as it is now, for restore(); Bullet computed its world inertia at its pose.
+  void save(BodySnapshot& s) const {
+    s.save(*body_);
+    s.inertia_pose = s.pose;
+  }
+  /// Back to save(s)'s moment.
+  void restore(const BodySnapshot& s) { s.restore(*body_); }
+
   /// Reads the body into x (velocities in F_B, as RigidBodyState has them).
   void get_state(RigidBodyState& x) const {
     const btTransform& pose = body_->getWorldTransform();

@@ -213,6 +213,8 @@ class DoorBody {
   void before_substep(double h) { joint_->before_substep(h); }
   /// The hinge, as the physics steps it.
   bullet_detail::ObjectJoint& integrator() { return *joint_; }
+  /// The hinge, as the physics steps it.
+  const bullet_detail::ObjectJoint& integrator() const { return *joint_; }
   /// o_d [rad]: 0 closed, max_angle open.
   double angle() const { return p_.side_sign() * joint_->angle(); }
   /// d o_d / dt [rad/s].

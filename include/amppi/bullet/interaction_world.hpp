@@ -161,6 +161,40 @@ class InteractionWorld {
     update_geometry();
   }
 
+  /// Everything a later step() reads (SnapshotModel): the state, both bodies as Bullet has
+  /// them, the cached contacts between the AM and the object, the solver's seed.
+  struct Snapshot {
+    State state;
+    bool broken = false;
+    bullet_detail::BodySnapshot manipulator;
+    bullet_detail::BodySnapshot object;
+    bullet_detail::PhysicsCore::History history;
+  };
+
+  /// Saves the world into s (SnapshotModel); false while the AM touches the floor, whose
+  /// contacts cannot be put back (the solver then rolls out from x0). Allocates only at its
+  /// first call on a given s.
+  bool save(Snapshot& s) const {
+    const Scene& scene = *scene_;
+    if (!scene.core.save_history(*scene.object_pair, s.history)) return false;
+    s.state = state_;
+    s.broken = broken_;
+    scene.manipulator.save(s.manipulator);
+    scene.object.integrator().save(s.object);
+    return true;
+  }
+
+  /// Back to the moment save(s) returned true: every step() after this gives, to the bit, what
+  /// it gave after the save.
+  void restore(const Snapshot& s) {
+    Scene& scene = *scene_;
+    scene.core.restore_history(*scene.object_pair, s.history);
+    scene.manipulator.restore(s.manipulator);
+    scene.object.integrator().restore(s.object);
+    state_ = s.state;
+    broken_ = s.broken;
+  }
+
   /// One planner step of length dt under a_r (eq. 15). Once the simulation has broken down
   /// (a non-finite wrench or state), the state stays NaN until the next reset.
   void step(const Input& a_r, double dt) {
@@ -252,6 +286,7 @@ class InteractionWorld {
     btStaticPlaneShape floor_shape;
     btCollisionObject floor;
     bool has_floor;
+    bullet_detail::CompoundPairAlgorithm* object_pair = nullptr;  // the AM against the object
 
     explicit Scene(const Params& p)
         : core(p.body.gravity, p.physics.solver_iterations),
@@ -264,7 +299,9 @@ class InteractionWorld {
       world.addRigidBody(&object.body());
       world.addConstraint(&object.joint(), true);
       world.set_dynamic_bodies(&manipulator.body(), &object.body(), &object.integrator());
-      core.add_pair(manipulator.body(), object.body());
+      // Both are compounds: the pair is amppi's CompoundPairAlgorithm (physics.hpp).
+      object_pair = static_cast<bullet_detail::CompoundPairAlgorithm*>(
+          core.add_pair(manipulator.body(), object.body()));
       floor.setCollisionShape(&floor_shape);
       floor.setUserIndex(bullet_detail::kFloor);
       floor.setFriction(p.physics.floor_friction);

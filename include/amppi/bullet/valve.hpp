@@ -131,6 +131,8 @@ class ValveBody {
   void before_substep(double h) { joint_->before_substep(h); }
   /// The joint, as the physics steps it.
   bullet_detail::ObjectJoint& integrator() { return *joint_; }
+  /// The valve's joint, as the physics steps it.
+  const bullet_detail::ObjectJoint& integrator() const { return *joint_; }
   /// o_v [rad], counting turns.
   double angle() const { return joint_->angle(); }
   /// d o_v / dt [rad/s].

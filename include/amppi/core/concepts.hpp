@@ -60,6 +60,26 @@ concept BatchModel = Model<M> && requires {
       cb.read(0, out);
     };
 
+/// Optional: a Model that can save the whole of its simulation mid-rollout and go back to it.
+/// In an update with a hold window, every rollout starts with the same held inputs from the
+/// same x0; the solver then simulates those steps once per worker and update, saves, and starts
+/// each rollout from the save instead of from x0 (the held steps are ceil(hold / dt) of the
+/// N: 7 of 66 in the paper's door and valve plans).
+/// - `using Snapshot = ...;` default-constructible and copyable;
+/// - `bool save(Snapshot& s) const`: writes into s everything a later step() reads (hidden
+///   simulator state such as cached contacts included); false when it cannot, in which case
+///   the solver rolls out from x0 as a Model without snapshots;
+/// - `void restore(const Snapshot& s)`: back to the moment s was saved, after which every
+///   step() and state() give, to the bit, what they gave after the save.
+/// The solver's results are bit-identical with and without the capability.
+template <class M>
+concept SnapshotModel = Model<M> && std::default_initializable<typename M::Snapshot> &&
+    std::copyable<typename M::Snapshot> &&
+    requires(M m, const M cm, typename M::Snapshot& out, const typename M::Snapshot& in) {
+      { cm.save(out) } -> std::same_as<bool>;
+      m.restore(in);
+    };
+
 /// A Cost scores a model's rollout: the sum of `stage(x, u, t)` over the steps (x after the
 /// step, u the input applied, t the time at the start of the step) plus `terminal(x_N)`.
 /// References, weights and modes live in the cost; the solver copies it at each update.

@@ -167,7 +167,8 @@ class Solver {
     for (int w = 0; w < config_.threads; ++w) {
       workers_.push_back(Worker{model, cost,
                                 std::vector<float, CacheAlignedAllocator<float>>(noise_count),
-                                BatchSlot(model, static_cast<std::size_t>(batch_lanes))});
+                                BatchSlot(model, static_cast<std::size_t>(batch_lanes)),
+                                HeldStepsSlot(steps_)});
     }
     if (config_.record_rollouts) {
       // States are copied in; reserve the storage now so the rollout loop does not grow it.
@@ -208,6 +209,7 @@ class Solver {
     const double held = std::ceil((hold_until - t0) / dt - 1e-9);
     hold_steps_ = held <= 0.0 ? 0 : static_cast<std::size_t>(std::min<double>(held, steps_));
     x0_ = x0;
+    ++update_serial_;  // the workers' held steps are those of an earlier update
     for (auto& w : workers_) w.cost = cost_;
     stats_.clear();
     if (config_.record_rollouts) {
@@ -362,6 +364,22 @@ class Solver {
   };
   using BatchSlot = std::conditional_t<has_batch, WithBatch, NoBatch>;
 
+  static constexpr bool has_snapshot = SnapshotModel<M>;
+  // A worker's run of the held steps of the current update (SnapshotModel): the model saved at
+  // their end, their stage costs summed from the first, and the states after each of them.
+  struct NoHeldSteps {
+    explicit NoHeldSteps(std::size_t /*steps*/) {}
+  };
+  struct HeldSteps {
+    explicit HeldSteps(std::size_t steps) { states.reserve(steps); }
+    std::uint64_t update = 0;  // update_serial_ of the update they were run for (0: none)
+    bool saved = false;        // the model could save itself after them
+    double cost = 0.0;
+    std::vector<State> states;
+    typename M::Snapshot snapshot{};
+  };
+  using HeldStepsSlot = std::conditional_t<has_snapshot, HeldSteps, NoHeldSteps>;
+
   // Cache-line aligned: a model's state is written at every step, and two workers' models
   // sharing a line would make the threads fight over it (false sharing).
   struct alignas(64) Worker {
@@ -369,6 +387,7 @@ class Solver {
     C cost;
     std::vector<float, CacheAlignedAllocator<float>> noise;  // its own cache lines
     BatchSlot batch;
+    HeldStepsSlot held;
   };
 
   static const SolverConfig& checked(const SolverConfig& config) {
@@ -509,11 +528,24 @@ class Solver {
   }
 
   /// Rolls out u from x0 in the worker's model; returns J (eq. (6)). Records states if asked.
+  /// A SnapshotModel starts after the held steps, which every rollout of an update shares (u
+  /// holds the mean's inputs there): from the worker's save, with their cost and states. The
+  /// same steps in the same order either way, so the same bits.
   double simulate(Worker& worker, const Input* u, State* record) const {
-    worker.model.reset(x0_);
-    if (record) record[0] = x0_;
+    std::size_t first = 0;
     double cost = 0.0;
-    for (std::size_t i = 0; i < steps_; ++i) {
+    if constexpr (has_snapshot) {
+      if (hold_steps_ > 0 && run_held_steps(worker)) {
+        const HeldSteps& held = worker.held;
+        worker.model.restore(held.snapshot);
+        first = hold_steps_;
+        cost = held.cost;
+        if (record) std::copy(held.states.begin(), held.states.end(), record + 1);
+      }
+    }
+    if (first == 0) worker.model.reset(x0_);
+    if (record) record[0] = x0_;
+    for (std::size_t i = first; i < steps_; ++i) {
       worker.model.step(u[i], config_.dt);
       const State& x = worker.model.state();
       cost += worker.cost.stage(x, u[i], time_ + static_cast<double>(i) * config_.dt);
@@ -521,6 +553,28 @@ class Solver {
     }
     cost += worker.cost.terminal(worker.model.state());
     return cost;
+  }
+
+  /// The held steps of this update from x0 under the mean's inputs, run once per worker and
+  /// update as simulate() would run them, then the model saved; whether it could save.
+  bool run_held_steps(Worker& worker) const
+    requires has_snapshot
+  {
+    HeldSteps& held = worker.held;
+    if (held.update == update_serial_) return held.saved;
+    worker.model.reset(x0_);
+    double cost = 0.0;
+    held.states.clear();
+    for (std::size_t i = 0; i < hold_steps_; ++i) {
+      worker.model.step(mean_[i], config_.dt);
+      const State& x = worker.model.state();
+      cost += worker.cost.stage(x, mean_[i], time_ + static_cast<double>(i) * config_.dt);
+      held.states.push_back(x);
+    }
+    held.cost = cost;
+    held.saved = worker.model.save(held.snapshot);
+    held.update = update_serial_;  // last: a step that threw leaves the run to be redone
+    return held.saved;
   }
 
   /// Calls fn(b) for every summation block: first on the worker that drew it (its samples are
@@ -834,6 +888,7 @@ class Solver {
   State x0_;
   double time_ = 0.0;
   bool has_mean_ = false;
+  std::uint64_t update_serial_ = 0;  // counts update() calls, never reset (HeldSteps::update)
   std::size_t hold_steps_ = 0;
   std::uint64_t updates_ = 0;
 

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <new>
+#include <vector>
 
 #include <btBulletCollisionCommon.h>
 
@@ -125,6 +126,48 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
     }
   }
 
+  /// The cached contact points of every child pair (their warm start included).
+  struct Contacts {
+    std::vector<int> counts;               // per child pair
+    std::vector<btManifoldPoint> points;   // 4 per child pair, the first counts[s] in use
+  };
+
+  /// Copies every child pair's contact points into c (allocating only the first time); returns
+  /// how many points there are.
+  int save(Contacts& c) const {
+    const int pairs = slots_.size();
+    c.counts.assign(static_cast<std::size_t>(pairs), 0);
+    c.points.resize(static_cast<std::size_t>(pairs) * MANIFOLD_CACHE_SIZE);
+    int total = 0;
+    for (int s = 0; s < pairs; ++s) {
+      const btPersistentManifold* m = manifold(s);
+      if (!m) continue;
+      const int n = m->getNumContacts();
+      for (int k = 0; k < n; ++k) {
+        c.points[static_cast<std::size_t>(s * MANIFOLD_CACHE_SIZE + k)] = m->getContactPoint(k);
+      }
+      c.counts[static_cast<std::size_t>(s)] = n;
+      total += n;
+    }
+    return total;
+  }
+
+  /// Puts back the points of save(c), which this algorithm wrote (a child pair that has no
+  /// manifold yet had none then either: its algorithm is made at its first overlap and kept).
+  void restore(const Contacts& c) {
+    for (int s = 0; s < slots_.size(); ++s) {
+      btPersistentManifold* m = manifold(s);
+      if (!m) continue;
+      const int n = c.counts[static_cast<std::size_t>(s)];
+      m->clearManifold();
+      m->setNumContacts(n);
+      for (int k = 0; k < n; ++k) {
+        m->getContactPoint(k) = c.points[static_cast<std::size_t>(s * MANIFOLD_CACHE_SIZE + k)];
+      }
+      may_have_contacts_[s] = n > 0;
+    }
+  }
+
   struct CreateFunc final : btCollisionAlgorithmCreateFunc {
     btCollisionAlgorithm* CreateCollisionAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
                                                    const btCollisionObjectWrapper* a,
@@ -137,6 +180,15 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
  private:
   static const btCompoundShape& compound(const btCollisionObjectWrapper* w) {
     return *static_cast<const btCompoundShape*>(w->getCollisionShape());
+  }
+
+  /// Child pair s's manifold, or null if it has none yet (a convex pair algorithm makes its
+  /// manifold at its first call and keeps it).
+  btPersistentManifold* manifold(int s) const {
+    if (!slots_[s]) return nullptr;
+    scratch_.resize(0);
+    slots_[s]->getAllContactManifolds(scratch_);
+    return scratch_.size() > 0 ? scratch_[0] : nullptr;
   }
 
   void drop_contacts(btCollisionAlgorithm& algorithm) {
@@ -157,7 +209,7 @@ class CompoundPairAlgorithm final : public btCollisionAlgorithm {
   // Whether the child pair's manifold may hold points: set when the pair is processed, cleared
   // when its contacts are dropped (Bullet adds points to a manifold only in processCollision).
   btAlignedObjectArray<bool> may_have_contacts_;
-  btManifoldArray scratch_;
+  mutable btManifoldArray scratch_;
 };
 
 }  // namespace amppi::bullet_detail

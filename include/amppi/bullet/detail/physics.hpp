@@ -106,7 +106,8 @@ class FixedPairBroadphase final : public btBroadphaseInterface {
   void printStats() override {}
 
   /// Declares that a and b (both already in the world) may touch, and makes their algorithm.
-  void add_pair(btCollisionObject& a, btCollisionObject& b, btDispatcher& dispatcher) {
+  btCollisionAlgorithm* add_pair(btCollisionObject& a, btCollisionObject& b,
+                                 btDispatcher& dispatcher) {
     btBroadphasePair* pair =
         pairs_.addOverlappingPair(a.getBroadphaseHandle(), b.getBroadphaseHandle());
     const auto* first = static_cast<const btCollisionObject*>(pair->m_pProxy0->m_clientObject);
@@ -116,6 +117,7 @@ class FixedPairBroadphase final : public btBroadphaseInterface {
     const btCollisionObjectWrapper w1(nullptr, second->getCollisionShape(), second,
                                       second->getWorldTransform(), -1, -1);
     pair->m_algorithm = dispatcher.findAlgorithm(&w0, &w1, nullptr, BT_CONTACT_POINT_ALGORITHMS);
+    return pair->m_algorithm;
   }
 
  private:
@@ -176,11 +178,45 @@ inline void near_callback(btBroadphasePair& pair, btCollisionDispatcher& dispatc
   }
 }
 
+/// A body as the steps left it: pose, velocities and the pose its world inertia was last
+/// computed at (restoring recomputes the inertia there, which gives the same bits).
+struct BodySnapshot {
+  btTransform pose = btTransform::getIdentity();
+  btTransform inertia_pose = btTransform::getIdentity();
+  btVector3 linear_velocity{0.0, 0.0, 0.0};
+  btVector3 angular_velocity{0.0, 0.0, 0.0};
+  double joint_angle = 0.0;  // the object's joint angle (unused for the AM)
+
+  /// Reads body; `inertia_pose` is the caller's to set.
+  void save(const btRigidBody& body) {
+    pose = body.getWorldTransform();
+    linear_velocity = body.getLinearVelocity();
+    angular_velocity = body.getAngularVelocity();
+  }
+  /// Puts body back, with no force.
+  void restore(btRigidBody& body) const {
+    body.setWorldTransform(inertia_pose);
+    body.updateInertiaTensor();
+    body.setWorldTransform(pose);
+    body.setInterpolationWorldTransform(pose);
+    body.setLinearVelocity(linear_velocity);
+    body.setAngularVelocity(angular_velocity);
+    body.setInterpolationLinearVelocity(linear_velocity);
+    body.setInterpolationAngularVelocity(angular_velocity);
+    body.clearForces();
+    body.setHitFraction(1.0);
+  }
+};
+
 /// The object's joint, which the world consults before solving and lets integrate the object
 /// (the door and the valve only turn about their axis: the angle is advanced directly, which is
 /// exact and needs no unwrapping).
 class ObjectJoint {
  public:
+  /// The joint and its body as they are now, for restore().
+  virtual void save(BodySnapshot& s) const = 0;
+  /// Back to save(s)'s moment.
+  virtual void restore(const BodySnapshot& s) = 0;
   /// Before the solver: whether the object touches the AM this substep; returns how many
   /// constraint rows the joint will give the solver (0 lets the world skip the solver).
   virtual int prepare_rows(bool in_contact) = 0;
@@ -342,15 +378,40 @@ class PhysicsCore {
 
   SteppedWorld& world() { return world_; }
   const SteppedWorld& world() const { return world_; }
-  /// Declares that a and b (both already in the world) may touch.
-  void add_pair(btCollisionObject& a, btCollisionObject& b) {
-    broadphase_.add_pair(a, b, dispatcher_);
+  /// Declares that a and b (both already in the world) may touch; returns their algorithm.
+  btCollisionAlgorithm* add_pair(btCollisionObject& a, btCollisionObject& b) {
+    return broadphase_.add_pair(a, b, dispatcher_);
   }
 
   /// Forgets all contacts and the solver's random seed: the state a fresh world starts in.
   void forget_history() {
     world_.clear_contacts();
     solver_.reset();
+    world_.getDispatchInfo().m_stepCount = 0;
+  }
+
+  /// The cached contacts and the solver's seed, for restore_history.
+  struct History {
+    CompoundPairAlgorithm::Contacts contacts;
+    unsigned long solver_seed = 0;
+  };
+  /// Saves the contacts of `pair` (an algorithm of this world's dispatcher) into h; false if any
+  /// other pair holds contacts too (the AM on the floor: Bullet's compound-plane algorithm frees
+  /// and remakes its manifolds, so they cannot be put back).
+  bool save_history(const CompoundPairAlgorithm& pair, History& h) const {
+    const int saved = pair.save(h.contacts);
+    int total = 0;
+    for (int i = 0; i < dispatcher_.getNumManifolds(); ++i) {
+      total += dispatcher_.getManifoldByIndexInternal(i)->getNumContacts();
+    }
+    h.solver_seed = solver_.getRandSeed();
+    return total == saved;
+  }
+  /// Back to save_history(pair, h)'s contacts.
+  void restore_history(CompoundPairAlgorithm& pair, const History& h) {
+    world_.clear_contacts();
+    pair.restore(h.contacts);
+    solver_.setRandSeed(h.solver_seed);
     world_.getDispatchInfo().m_stepCount = 0;
   }
 

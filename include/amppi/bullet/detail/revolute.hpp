@@ -168,6 +168,18 @@ class RevoluteJoint final : public ObjectJoint {
     body_.forceActivationState(DISABLE_DEACTIVATION);
     body_.setDeactivationTime(0.0);
     body_.updateInertiaTensor();
+    inertia_pose_ = pose;
+  }
+
+  void save(BodySnapshot& s) const override {
+    s.save(body_);
+    s.inertia_pose = inertia_pose_;
+    s.joint_angle = angle_;
+  }
+  void restore(const BodySnapshot& s) override {
+    s.restore(body_);
+    inertia_pose_ = s.inertia_pose;
+    angle_ = s.joint_angle;
   }
 
   /// Joint angle (continuous: it counts turns) and rate about z_W.
@@ -206,6 +218,9 @@ class RevoluteJoint final : public ObjectJoint {
 
   btRigidBody& body_;
   double angle_ = 0.0;
+  // Where set_state computed the world inertia: integrate() turns the body without updating it
+  // (it is isotropic, so only rounding would change).
+  btTransform inertia_pose_ = btTransform::getIdentity();
   Eigen::Vector3d origin_;
   Eigen::Matrix3d frame_;
   double friction_;
