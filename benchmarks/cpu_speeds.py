@@ -11,7 +11,7 @@ with it: a multi-threaded target "on a quiet machine" means CPUs within a few pe
 other.
 
     python3 benchmarks/cpu_speeds.py --build build/release
-    python3 benchmarks/cpu_speeds.py --filter 'BM_PaperUpdate/threads:1/grip:1' \\
+    python3 benchmarks/cpu_speeds.py --filter 'BM_PaperUpdate/threads:1/grip:1/snapshots:1' \\
         --binary benchmarks/bullet/bullet_bench
 
 Never a test: it measures the machine, not the code.
