@@ -162,13 +162,14 @@ class InteractionWorld {
   }
 
   /// Everything a later step() reads (SnapshotModel): the state, both bodies as Bullet has
-  /// them, the cached contacts between the AM and the object, the solver's seed.
+  /// them, the cached contacts between the AM and the object, the solver's seed. It refers to
+  /// nothing in the world, but only the world that saved it can be restored from it.
   struct Snapshot {
-    State state;
-    bool broken = false;
-    bullet_detail::BodySnapshot manipulator;
-    bullet_detail::BodySnapshot object;
-    bullet_detail::PhysicsCore::History history;
+    State state;                                  ///< state() at the save
+    bool broken = false;                          ///< whether the simulation had broken down
+    bullet_detail::BodySnapshot manipulator;      ///< the AM's Bullet body
+    bullet_detail::BodySnapshot object;           ///< the object's body and joint angle
+    bullet_detail::PhysicsCore::History history;  ///< cached contacts, solver seed
   };
 
   /// Saves the world into s (SnapshotModel); false while the AM touches the floor, whose
@@ -184,8 +185,8 @@ class InteractionWorld {
     return true;
   }
 
-  /// Back to the moment save(s) returned true: every step() after this gives, to the bit, what
-  /// it gave after the save.
+  /// Back to the moment this world's save(s) returned true: every step() after this gives, to
+  /// the bit, what it gave after the save.
   void restore(const Snapshot& s) {
     Scene& scene = *scene_;
     scene.core.restore_history(*scene.object_pair, s.history);

@@ -69,8 +69,8 @@ concept BatchModel = Model<M> && requires {
 /// - `bool save(Snapshot& s) const`: writes into s everything a later step() reads (hidden
 ///   simulator state such as cached contacts included); false when it cannot, in which case
 ///   the solver rolls out from x0 as a Model without snapshots;
-/// - `void restore(const Snapshot& s)`: back to the moment s was saved, after which every
-///   step() and state() give, to the bit, what they gave after the save.
+/// - `void restore(const Snapshot& s)`: back to the moment s was saved (by this same model
+///   object), after which every step() and state() give, to the bit, what they gave after it.
 /// The solver's results are bit-identical with and without the capability.
 template <class M>
 concept SnapshotModel = Model<M> && std::default_initializable<typename M::Snapshot> &&
