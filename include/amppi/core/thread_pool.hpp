@@ -36,10 +36,10 @@ namespace amppi {
 /// did them. A worker the operating system has not run yet (descheduled by another process, or
 /// still waking up) finds its range taken by the others and joins a later call; only a chunk
 /// already started is waited for. So with one core taken by another program, two workers are
-/// never much slower than one. Workers and the caller poll for up to a millisecond before
-/// sleeping (yielding the core to any other runnable thread after the first ~20 us), which
-/// keeps the fork/join latency at a few microseconds between the solver's phases without
-/// burning a core while the solver is idle. One call at a time: the pool is not meant to be shared between callers.
+/// never much slower than one. Workers poll for up to a millisecond before sleeping (yielding
+/// the core to any other runnable thread after the first ~20 us), which keeps the fork latency
+/// at a few microseconds between the solver's phases without burning a core while the solver
+/// is idle; the caller's join spins ~20 us, then blocks. One call at a time: the pool is not meant to be shared between callers.
 class ThreadPool {
  public:
   /// Starts workers - 1 threads. Throws std::invalid_argument if `workers` < 1.
@@ -147,10 +147,11 @@ class ThreadPool {
     wake_.notify_all();
     run(generation, 0);
     // Join: wait for the chunks others have started, never for a worker that has not started.
-    // Spinning, then blocked: the caller usually waits for the tail of one rollout, and a
-    // blocked thread wakes tens of microseconds after it is notified. A worker preempted inside
-    // its chunk by another process can run on this core once the caller blocks (whether the
-    // kernel moves it is the kernel's choice).
+    // Briefly spinning, then blocked: a worker preempted inside its chunk (by the controller or
+    // another process) can then run on this core instead of waiting behind that thread, which
+    // the kernel does only for an idle core. Polling here as long as the workers do (1 ms)
+    // made the real-time runs' plans late 1.7 % of the time instead of 0.1 % (load.py, door
+    // alone, one run each; optimisation max 109 ms against 75).
     spin_until([&] { return undone_.load(std::memory_order_acquire) == 0; }, kJoinYieldBudget);
     for (std::uint32_t left = undone_.load(std::memory_order_acquire); left != 0;
          left = undone_.load(std::memory_order_acquire)) {
@@ -267,13 +268,14 @@ class ThreadPool {
   // the solver's phases follow each other that closely, and a sched_yield costs a system call
   // each time), then polls with sched_yield (which lets any other runnable thread have the
   // core) until the budget has passed since the wait began, then block. Measured on the
-  // paper's door update (2 workers, ~0.3 ms rollouts, 10 phases per update): with 20 yields
-  // (~50 us) the worker slept in most phases and started each one ~40 us late, and the caller
-  // slept at most joins; with 1 ms budgets the worker starts within ~1 us, and the update takes
-  // 1-3 % less. Idle, the pool burns at most one budget per thread before it sleeps.
+  // paper's door update (2 workers, ~0.3 ms rollouts, 10 phases per update): a worker done
+  // early waits about a rollout for the next phase; with 20 yields (~50 us) it slept in most
+  // phases and started each one ~40 us late (0.35-0.42 ms per update), with a 1 ms budget
+  // 0.01-0.1 ms per update. The caller's join polls no longer than the pauses (see
+  // parallel_for). Idle, a worker burns at most one budget before it sleeps.
   static constexpr int kPauses = 1000;
   static constexpr std::chrono::microseconds kWorkerYieldBudget{1000};
-  static constexpr std::chrono::microseconds kJoinYieldBudget{1000};
+  static constexpr std::chrono::microseconds kJoinYieldBudget{0};
 
   /// Polls done() with pauses, then with sched_yield until `budget` has passed; returns early
   /// once done() is true.
