@@ -100,7 +100,9 @@ TYPED_TEST(WorldConformance, RestoreResumesARolloutInContactToTheBit) {
     typename TypeParam::Snapshot snapshot;
     ASSERT_TRUE(world.save(snapshot)) << "saved after step " << at;
     saved_in_contact += world.state().hook_contact ? 1 : 0;
-    for (unsigned k = 0; k < 3; ++k) roll_out(world, x0, testing::random_inputs(200 + k, kSteps, 2.0));
+    for (unsigned k = 0; k < 3; ++k) {
+      roll_out(world, x0, testing::random_inputs(200 + k, kSteps, 2.0));
+    }
     world.restore(snapshot);
     ASSERT_TRUE(testing::identical(world.state(), straight[static_cast<std::size_t>(at - 1)]));
     for (int i = at; i < kSteps; ++i) {

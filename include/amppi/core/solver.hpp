@@ -546,13 +546,19 @@ class Solver {
     if (first == 0) worker.model.reset(x0_);
     if (record) record[0] = x0_;
     for (std::size_t i = first; i < steps_; ++i) {
-      worker.model.step(u[i], config_.dt);
-      const State& x = worker.model.state();
-      cost += worker.cost.stage(x, u[i], time_ + static_cast<double>(i) * config_.dt);
-      if (record) record[i + 1] = x;
+      advance(worker, u[i], i, cost);
+      if (record) record[i + 1] = worker.model.state();
     }
     cost += worker.cost.terminal(worker.model.state());
     return cost;
+  }
+
+  /// Step i of a rollout in the worker's model under u_i, its stage cost added to `cost`; the
+  /// one step of simulate() and run_held_steps(), which must give the same bits.
+  void advance(Worker& worker, const Input& u_i, std::size_t i, double& cost) const {
+    worker.model.step(u_i, config_.dt);
+    const State& x = worker.model.state();
+    cost += worker.cost.stage(x, u_i, time_ + static_cast<double>(i) * config_.dt);
   }
 
   /// The held steps of this update from x0 under the mean's inputs, run once per worker and
@@ -566,10 +572,8 @@ class Solver {
     double cost = 0.0;
     held.states.clear();
     for (std::size_t i = 0; i < hold_steps_; ++i) {
-      worker.model.step(mean_[i], config_.dt);
-      const State& x = worker.model.state();
-      cost += worker.cost.stage(x, mean_[i], time_ + static_cast<double>(i) * config_.dt);
-      held.states.push_back(x);
+      advance(worker, mean_[i], i, cost);
+      held.states.push_back(worker.model.state());
     }
     held.cost = cost;
     held.saved = worker.model.save(held.snapshot);

@@ -39,7 +39,8 @@ namespace amppi {
 /// never much slower than one. Workers poll for up to a millisecond before sleeping (yielding
 /// the core to any other runnable thread after the first ~20 us), which keeps the fork latency
 /// at a few microseconds between the solver's phases without burning a core while the solver
-/// is idle; the caller's join spins ~20 us, then blocks. One call at a time: the pool is not meant to be shared between callers.
+/// is idle; the caller's join spins ~20 us, then blocks. One call at a time: the pool is not
+/// meant to be shared between callers.
 class ThreadPool {
  public:
   /// Starts workers - 1 threads. Throws std::invalid_argument if `workers` < 1.
@@ -152,7 +153,7 @@ class ThreadPool {
     // the kernel does only for an idle core. Polling here as long as the workers do (1 ms)
     // made the real-time runs' plans late 1.7 % of the time instead of 0.1 % (load.py, door
     // alone, one run each; optimisation max 109 ms against 75).
-    spin_until([&] { return undone_.load(std::memory_order_acquire) == 0; }, kJoinYieldBudget);
+    pause_until([&] { return undone_.load(std::memory_order_acquire) == 0; });
     for (std::uint32_t left = undone_.load(std::memory_order_acquire); left != 0;
          left = undone_.load(std::memory_order_acquire)) {
       undone_.wait(left, std::memory_order_acquire);
@@ -275,16 +276,21 @@ class ThreadPool {
   // parallel_for). Idle, a worker burns at most one budget before it sleeps.
   static constexpr int kPauses = 1000;
   static constexpr std::chrono::microseconds kWorkerYieldBudget{1000};
-  static constexpr std::chrono::microseconds kJoinYieldBudget{0};
 
-  /// Polls done() with pauses, then with sched_yield until `budget` has passed; returns early
-  /// once done() is true.
+  /// Polls done() kPauses times with a pause between; whether it became true.
   template <class Done>
-  static void spin_until(Done&& done, std::chrono::microseconds budget) {
+  static bool pause_until(Done&& done) {
     for (int spin = 0; spin < kPauses; ++spin) {
-      if (done()) return;
+      if (done()) return true;
       cpu_relax();
     }
+    return done();
+  }
+
+  /// pause_until, then polls done() with sched_yield until `budget` has passed.
+  template <class Done>
+  static void spin_until(Done&& done, std::chrono::microseconds budget) {
+    if (pause_until(done)) return;
     const auto start = std::chrono::steady_clock::now();
     while (!done() && std::chrono::steady_clock::now() - start < budget) {
       std::this_thread::yield();
