@@ -1,5 +1,6 @@
 // Tests of the solver's thread pool: every index once, every worker once, home ranges kept,
-// exceptions carried to the caller, no call waiting for a worker that is not running.
+// exceptions carried to the caller, no call waiting for a worker that is not running, and a
+// started chunk of a worker that stops run again by another (backups).
 #include "amppi/core/thread_pool.hpp"
 
 #include <gtest/gtest.h>
@@ -201,6 +202,130 @@ TEST(ThreadPool, NoCallWaitsForAWorkerThatIsNotRunning) {
   sigaction(SIGUSR1, &previous, nullptr);
 }
 #endif
+
+// A BackupTask that counts what the pool did: chunk c's result is c * c, computed into the
+// worker's own slot and committed into `out`.
+struct CountingTask {
+  struct Shared {
+    explicit Shared(std::size_t chunks, int workers)
+        : out(chunks, 0), commits(chunks), runs(chunks), slot(static_cast<std::size_t>(workers)) {}
+    std::vector<std::size_t> out;
+    std::vector<std::atomic<int>> commits;
+    std::vector<std::atomic<int>> runs;
+    std::vector<std::size_t> slot;  // each worker's own result of its last chunk
+    std::atomic<bool> bad_worker{false};
+  };
+  Shared* shared;
+  void prepare(int w, std::size_t) const {
+    if (w < 0 || static_cast<std::size_t>(w) >= shared->slot.size()) shared->bad_worker = true;
+  }
+  void run(int w, std::size_t c, const ChunkRun&) const {
+    shared->runs[c]++;
+    shared->slot[static_cast<std::size_t>(w)] = c * c;
+  }
+  void commit(int w, std::size_t c) const {
+    shared->commits[c]++;
+    shared->out[c] = shared->slot[static_cast<std::size_t>(w)];
+  }
+};
+
+TEST(ThreadPool, CommitsEveryChunkOfABackupCallOnce) {
+  for (int workers : {1, 2, 7}) {
+    ThreadPool pool(workers);
+    for (std::size_t chunks : {0u, 1u, 5u, 1000u}) {
+      for (int call = 0; call < 3; ++call) {
+        CountingTask::Shared shared(chunks, workers);
+        pool.parallel_for_with_backups(chunks, CountingTask{&shared});
+        pool.wait_idle();
+        for (std::size_t c = 0; c < chunks; ++c) {
+          EXPECT_EQ(shared.commits[c].load(), 1) << c;
+          EXPECT_GE(shared.runs[c].load(), 1) << c;
+          EXPECT_EQ(shared.out[c], c * c) << c;
+        }
+        EXPECT_FALSE(shared.bad_worker.load());
+      }
+    }
+  }
+}
+
+TEST(ThreadPool, RethrowsABackupTasksException) {
+  struct Throwing {
+    std::atomic<int>* commits;
+    void prepare(int, std::size_t) const {}
+    void run(int, std::size_t c, const ChunkRun&) const {
+      if (c == 7) throw std::runtime_error("boom");
+    }
+    void commit(int, std::size_t) const { commits->fetch_add(1); }
+  };
+  ThreadPool pool(3);
+  std::atomic<int> commits{0};
+  EXPECT_THROW(pool.parallel_for_with_backups(64, Throwing{&commits}), std::runtime_error);
+  EXPECT_LT(commits.load(), 64);  // chunk 7 is never committed
+  pool.wait_idle();
+  CountingTask::Shared shared(64, 3);
+  pool.parallel_for_with_backups(64, CountingTask{&shared});
+  for (std::size_t c = 0; c < 64; ++c) EXPECT_EQ(shared.commits[c].load(), 1) << c;
+}
+
+// Worker 1 stops inside the first chunk it starts (as if descheduled) until the call has
+// returned: the caller must run that chunk again as a backup and commit it, and the stopped
+// run, let go, must see that it was superseded and have its result dropped. Without backups
+// the call would wait for worker 1, which waits for the call: the 60 s way out then fails it.
+TEST(ThreadPool, ABackupFinishesTheChunkOfAWorkerThatStopped) {
+  struct Stopping {
+    std::atomic<int>* stopped_chunk;  // -1 until worker 1 stops in a chunk
+    std::atomic<bool>* returned;      // set once the call has returned
+    std::atomic<bool>* saw_superseded;
+    std::atomic<bool>* gave_up;
+    std::vector<int>* committed_by;
+    std::vector<std::atomic<int>>* commits;
+    void prepare(int, std::size_t) const {}
+    void run(int w, std::size_t c, const ChunkRun& run) const {
+      if (w == 0 && !run.backup()) {
+        // The caller's own chunks wait until worker 1 holds one (or is clearly not coming).
+        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+        while (stopped_chunk->load() < 0 && std::chrono::steady_clock::now() < until) {
+          std::this_thread::yield();
+        }
+        return;
+      }
+      int none = -1;
+      if (w == 1 && stopped_chunk->compare_exchange_strong(none, static_cast<int>(c))) {
+        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+        while (!returned->load() && std::chrono::steady_clock::now() < until) {
+          std::this_thread::yield();
+        }
+        if (!returned->load()) gave_up->store(true);
+        saw_superseded->store(run.superseded());
+      }
+    }
+    void commit(int w, std::size_t c) const {
+      (*commits)[c]++;
+      (*committed_by)[c] = w;
+    }
+  };
+  ThreadPool pool(2);
+  constexpr std::size_t chunks = 8;
+  std::atomic<int> stopped_chunk{-1};
+  std::atomic<bool> returned{false}, saw_superseded{false}, gave_up{false};
+  std::vector<int> committed_by(chunks, -1);
+  std::vector<std::atomic<int>> commits(chunks);
+  pool.parallel_for_with_backups(
+      chunks, Stopping{&stopped_chunk, &returned, &saw_superseded, &gave_up, &committed_by,
+                       &commits});
+  returned.store(true);
+  pool.wait_idle();
+  EXPECT_FALSE(gave_up.load()) << "the call waited for the stopped worker";
+  if (stopped_chunk.load() < 0) GTEST_SKIP() << "worker 1 did not start a chunk within 10 s";
+  const auto stopped = static_cast<std::size_t>(stopped_chunk.load());
+  EXPECT_EQ(committed_by[stopped], 0) << "the stopped chunk was not committed by the backup";
+  EXPECT_TRUE(saw_superseded.load());
+  for (std::size_t c = 0; c < chunks; ++c) EXPECT_EQ(commits[c].load(), 1) << c;
+  // The pool goes on as before, worker 1 included.
+  CountingTask::Shared shared(1000, 2);
+  pool.parallel_for_with_backups(1000, CountingTask{&shared});
+  for (std::size_t c = 0; c < 1000; ++c) EXPECT_EQ(shared.commits[c].load(), 1) << c;
+}
 
 TEST(ThreadPool, RejectsZeroWorkers) { EXPECT_THROW(ThreadPool(0), std::invalid_argument); }
 

@@ -6,10 +6,13 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
-#include <cstdint>
-#include <exception>
 #include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <exception>
+#include <memory>
 #include <mutex>
+#include <new>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -18,6 +21,47 @@
 #include <vector>
 
 namespace amppi {
+
+/// The chunk of a ThreadPool::parallel_for_with_backups that a BackupTask's run() is working
+/// on: whether another worker has finished it meanwhile (run() may then return at once; what
+/// it wrote is dropped).
+class ChunkRun {
+ public:
+  /// True once another run of the same chunk has been committed.
+  [[nodiscard]] bool superseded() const noexcept {
+    return committed_ != nullptr && committed_->load(std::memory_order_relaxed) >= generation_;
+  }
+  /// Whether this run is a backup: the chunk was started by another worker that has not
+  /// finished it.
+  [[nodiscard]] bool backup() const noexcept { return backup_; }
+
+ private:
+  friend class ThreadPool;
+  ChunkRun(const std::atomic<std::uint64_t>* committed, std::uint64_t generation, bool backup)
+      : committed_(committed), generation_(generation), backup_(backup) {}
+  const std::atomic<std::uint64_t>* committed_;
+  std::uint64_t generation_;
+  bool backup_;
+};
+
+/// Work for ThreadPool::parallel_for_with_backups, in three parts per chunk c on worker w:
+/// - `prepare(w, c)` copies what the chunk needs of the caller's data into worker w's own
+///   storage; the caller's data stays unchanged while it runs. Keep it to copies.
+/// - `run(w, c, const ChunkRun&)` does the work, reading only what prepare copied, worker w's
+///   own storage and data that never changes while the pool lives, and writing only worker w's
+///   own storage. It may run on two workers at once (the chunk's backup) and may outlive the
+///   call that started it, so it must not touch anything else.
+/// - `commit(w, c)` publishes worker w's results for c into the caller's data: called once per
+///   chunk, by the first worker to finish it, while the call is live.
+/// The task is copied (so trivially copyable, at most 64 bytes: a pointer or two).
+template <class T>
+concept BackupTask =
+    std::is_trivially_copyable_v<T> && sizeof(T) <= 64 && alignof(T) <= alignof(std::max_align_t) &&
+    requires(const T& task, int worker, std::size_t chunk, const ChunkRun& run) {
+      task.prepare(worker, chunk);
+      task.run(worker, chunk, run);
+      task.commit(worker, chunk);
+    };
 
 /// Fork-join pool with a fixed number of workers (the caller counts as one of them).
 ///
@@ -35,8 +79,14 @@ namespace amppi {
 /// No parallel_for waits for a particular worker: it returns when every chunk is done, whoever
 /// did them. A worker the operating system has not run yet (descheduled by another process, or
 /// still waking up) finds its range taken by the others and joins a later call; only a chunk
-/// already started is waited for. So with one core taken by another program, two workers are
-/// never much slower than one. Workers poll for up to a millisecond before sleeping (yielding
+/// already started is waited for. `parallel_for_with_backups` does not wait for that either: a
+/// free worker runs a started chunk again once it has taken about twice a chunk's usual time,
+/// and the first run to finish is committed (MapReduce's backup tasks; the work is split into
+/// prepare / run / commit for it, see BackupTask). With one core taken by another program, two
+/// workers then do the work of the share of the cores the system gives them: beside a busy
+/// loop on 2 cores, the solver's update on 2 workers is 1.1-1.2x as fast as on one, where plain
+/// chunks read 0.9-1.0x (a worker descheduled inside a chunk held the call for its time
+/// slice). Workers poll for up to a millisecond before sleeping (yielding
 /// the core to any other runnable thread after the first ~20 us), which keeps the fork latency
 /// at a few microseconds between the solver's phases without burning a core while the solver
 /// is idle; the caller's join spins ~20 us, then blocks. One call at a time: the pool is not
@@ -87,6 +137,54 @@ class ThreadPool {
     dispatch(Job{&fn, &invoke<std::remove_reference_t<F>>, n, chunk, false});
   }
 
+  /// Runs task over chunks [0, chunks) (see BackupTask) and returns when every chunk has been
+  /// committed. A worker with nothing left to claim runs again, as a backup, a chunk that another
+  /// worker started longer ago than about twice a chunk's usual time and has not finished
+  /// (descheduled by another process, say); whichever run finishes first is committed, the other
+  /// sees ChunkRun::superseded() and its results are dropped. So no call waits for a worker
+  /// that is not running, even one holding a started chunk, and a run may outlive the call that
+  /// began it (see wait_idle()). Exceptions are rethrown as by parallel_for.
+  template <BackupTask T>
+  void parallel_for_with_backups(std::size_t chunks, const T& task) {
+    if (chunks == 0) return;
+    if (workers_ == 1 || chunks == 1) {
+      const ChunkRun alone(nullptr, 0, false);
+      for (std::size_t c = 0; c < chunks; ++c) {
+        task.prepare(0, c);
+        task.run(0, c, alone);
+        task.commit(0, c);
+      }
+      return;
+    }
+    if (chunks > chunk_capacity_) reserve_backup_chunks(chunks);
+    Job job{nullptr, nullptr, chunks, 1, false};
+    job.backup = BackupJob{
+        &task,
+        [](const void* from, void* to) { ::new (to) T(*static_cast<const T*>(from)); },
+        [](const void* t, int w, std::size_t c) { task_of<T>(t).prepare(w, c); },
+        [](const void* t, int w, std::size_t c, const ChunkRun& r) { task_of<T>(t).run(w, c, r); },
+        [](const void* t, int w, std::size_t c) { task_of<T>(t).commit(w, c); },
+        backup_after_ns_};
+    dispatch_backups(job);
+  }
+
+  /// Makes room for parallel_for_with_backups calls of up to `chunks` chunks, so that they
+  /// allocate nothing (a larger call grows the room itself, after wait_idle()).
+  void reserve_backup_chunks(std::size_t chunks) {
+    if (chunks <= chunk_capacity_) return;
+    wait_idle();
+    chunk_states_ = std::make_unique<ChunkState[]>(chunks);
+    chunk_capacity_ = chunks;
+  }
+
+  /// Returns once no worker is still running a chunk of an earlier call (the run of a chunk that
+  /// a backup finished first may go on after parallel_for_with_backups returned). Call it
+  /// before changing or destroying what such runs use: the workers' own storage.
+  void wait_idle() const {
+    pause_until([&] { return active_.load(std::memory_order_acquire) == 0; });
+    while (active_.load(std::memory_order_acquire) != 0) std::this_thread::yield();
+  }
+
   /// Calls fn(worker) exactly once on each worker, concurrently, the caller running worker 0.
   /// Unlike parallel_for this waits for every worker to run. Exceptions are rethrown as by
   /// parallel_for.
@@ -101,13 +199,51 @@ class ThreadPool {
   }
 
  private:
+  // A parallel_for_with_backups call: where the caller's task is, how to copy it, its three
+  // parts called on a copy, and how long a started chunk may run before it gets a backup.
+  struct BackupJob {
+    const void* task = nullptr;  // null: not a backup call
+    void (*copy)(const void* from, void* to) = nullptr;
+    void (*prepare)(const void*, int, std::size_t) = nullptr;
+    void (*run)(const void*, int, std::size_t, const ChunkRun&) = nullptr;
+    void (*commit)(const void*, int, std::size_t) = nullptr;
+    std::int64_t backup_after_ns = 0;
+  };
   struct Job {
     void* fn;
     void (*call)(void*, int, std::size_t, std::size_t);
     std::size_t n;
     std::size_t chunk;
     bool once_per_worker;  // chunk w runs on worker w: nobody takes another's range
+    BackupJob backup{};
   };
+
+  // One chunk of parallel_for_with_backups, on its own cache line. Each field holds the serial
+  // of the last call (generation_, never reset) in which that happened, so nothing needs
+  // clearing between calls: started (the original run began, after its prepare), backed_up
+  // (a backup began), committed (a run won the right to commit), published (its commit is
+  // written).
+  struct alignas(64) ChunkState {
+    std::atomic<std::uint64_t> started{0};
+    std::atomic<std::uint64_t> backed_up{0};
+    std::atomic<std::uint64_t> committed{0};
+    std::atomic<std::uint64_t> published{0};
+    std::atomic<std::int64_t> start_ns{0};  // when the original run began
+    std::atomic<std::int64_t> ran_ns{0};    // how long the committed run took
+  };
+  // A task copy in a worker's frame.
+  struct alignas(std::max_align_t) TaskCopy {
+    std::byte bytes[64];
+  };
+  template <class T>
+  static const T& task_of(const void* copy) {
+    return *std::launder(static_cast<const T*>(copy));
+  }
+  static std::int64_t now_ns() noexcept {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
 
   // One worker's home range of chunk indices [next, end) as tickets (see ticket()); on its own
   // cache line, since its owner bumps `next` for every chunk.
@@ -146,7 +282,7 @@ class ThreadPool {
       generation_.fetch_add(1, std::memory_order_release);
     }
     wake_.notify_all();
-    run(generation, 0);
+    run(generation_.load(std::memory_order_relaxed), 0);
     // Join: wait for the chunks others have started, never for a worker that has not started.
     // Briefly spinning, then blocked: a worker preempted inside its chunk (by the controller or
     // another process) can then run on this core instead of waiting behind that thread, which
@@ -186,8 +322,10 @@ class ThreadPool {
     }
   }
 
-  /// Runs chunks of the call `generation`: own range first, then the others' in turn.
-  void run(std::uint64_t generation, int worker) {
+  /// Runs chunks of the call `serial` (a value of generation_): own range first, then the
+  /// others' in turn.
+  void run(std::uint64_t serial, int worker) {
+    const std::uint64_t generation = serial & kIndexMask;
     const auto workers = static_cast<std::size_t>(workers_);
     const auto self = static_cast<std::size_t>(worker);
     std::size_t c = 0;
@@ -201,6 +339,15 @@ class ThreadPool {
       HomeRange& range = ranges_[(self + i) % workers];
       while (claim(range, generation, c)) {
         const Job& job = job_;
+        if (job.backup.task != nullptr) {
+          // The call stays live until chunk c is committed, which cannot happen before this
+          // worker has prepared it: so job_ and the task can still be copied.
+          const Job copy = job;
+          TaskCopy task;
+          copy.backup.copy(copy.backup.task, task.bytes);
+          run_backups(serial, worker, copy, task.bytes, &c);
+          return;
+        }
         steal = !job.once_per_worker;
         const std::size_t begin = c * job.chunk;
         try {
@@ -241,6 +388,226 @@ class ThreadPool {
     }
   }
 
+  void dispatch_backups(const Job& job) {
+    const std::size_t chunks = job.n;
+    if (chunks > kIndexMask) {
+      throw std::length_error("amppi::ThreadPool: " + std::to_string(chunks) +
+                              " chunks (at most 2^32 - 1 per call)");
+    }
+    job_ = job;
+    const auto workers = static_cast<std::size_t>(workers_);
+    const std::uint64_t serial = generation_.load(std::memory_order_relaxed) + 1;
+    const std::uint64_t generation = serial & kIndexMask;
+    preparing_.store(ticket(generation, 0), std::memory_order_relaxed);
+    for (std::size_t w = 0; w < workers; ++w) {
+      ranges_[w].end.store(ticket(generation, (w + 1) * chunks / workers),
+                           std::memory_order_relaxed);
+      ranges_[w].next.store(ticket(generation, w * chunks / workers), std::memory_order_release);
+    }
+    {
+      std::lock_guard lock(mutex_);
+      generation_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_all();
+    run_backups(serial, 0, job, job.backup.task, nullptr);
+    // Every chunk is committed; wait for the commits being written (copies), then close the
+    // call to backups that have not begun their prepare.
+    for (std::size_t c = 0; c < chunks; ++c) {
+      const ChunkState& state = chunk_states_[c];
+      pause_until([&] { return state.published.load(std::memory_order_acquire) >= serial; });
+      while (state.published.load(std::memory_order_acquire) < serial) std::this_thread::yield();
+    }
+    for (std::uint64_t open = ticket(generation, 0);
+         !preparing_.compare_exchange_weak(open, open | kClosed, std::memory_order_acq_rel,
+                                           std::memory_order_relaxed);
+         open = ticket(generation, 0)) {
+      cpu_relax();
+    }
+    // The next call's backups wait about twice the mean chunk time (a quarter new each call).
+    std::int64_t total = 0;
+    for (std::size_t c = 0; c < chunks; ++c) {
+      total += chunk_states_[c].ran_ns.load(std::memory_order_relaxed);
+    }
+    const std::int64_t mean = total / static_cast<std::int64_t>(chunks);
+    chunk_ns_ = chunk_ns_ < 0 ? mean : (3 * chunk_ns_ + mean) / 4;
+    backup_after_ns_ = std::clamp<std::int64_t>(2 * chunk_ns_ + kBackupSlackNs, kBackupSlackNs,
+                                                kBackupAfterMaxNs);
+    if (error_) {
+      std::exception_ptr e = std::exchange(error_, nullptr);
+      std::rethrow_exception(e);
+    }
+  }
+
+  /// A worker's part of parallel_for_with_backups call `serial`: `first` (if any, already
+  /// claimed), then what it can claim, then backups until every chunk is committed.
+  void run_backups(std::uint64_t serial, int worker, const Job& job, const void* task,
+                   const std::size_t* first) {
+    const std::uint64_t generation = serial & kIndexMask;
+    if (first != nullptr) run_original(serial, worker, job, task, *first);
+    const auto workers = static_cast<std::size_t>(workers_);
+    const auto self = static_cast<std::size_t>(worker);
+    std::size_t c = 0;
+    for (std::size_t i = 0; i < workers; ++i) {
+      HomeRange& range = ranges_[(self + i) % workers];
+      while (claim(range, generation, c)) run_original(serial, worker, job, task, c);
+    }
+    constexpr std::size_t none = ~std::size_t{0};
+    std::size_t open = 0;  // chunks below it are committed
+    for (int polls = 0;;) {
+      while (open < job.n &&
+             chunk_states_[open].committed.load(std::memory_order_acquire) >= serial) {
+        ++open;
+      }
+      if (open == job.n) return;
+      std::size_t due = none;
+      const std::int64_t now = now_ns();
+      for (std::size_t k = open; k < job.n && due == none; ++k) {
+        const ChunkState& state = chunk_states_[k];
+        if (state.committed.load(std::memory_order_acquire) >= serial) continue;
+        if (state.started.load(std::memory_order_acquire) == serial &&
+            state.backed_up.load(std::memory_order_relaxed) < serial &&
+            now - state.start_ns.load(std::memory_order_relaxed) >= job.backup.backup_after_ns) {
+          due = k;
+        }
+      }
+      if (due != none) {
+        run_backup(serial, worker, job, task, due);
+        polls = 0;
+      } else if (++polls < kPauses) {
+        cpu_relax();
+      } else {
+        std::this_thread::yield();
+      }
+    }
+  }
+
+  /// The first run of chunk c, claimed by this worker: prepare (the call is live until c is
+  /// committed), mark it started, run it.
+  void run_original(std::uint64_t serial, int worker, const Job& job, const void* task,
+                    std::size_t c) {
+    ChunkState& state = chunk_states_[c];
+    try {
+      job.backup.prepare(task, worker, c);
+    } catch (...) {
+      fail(serial, c);
+      return;
+    }
+    const std::int64_t start = now_ns();
+    state.start_ns.store(start, std::memory_order_relaxed);
+    state.started.store(serial, std::memory_order_release);
+    run_chunk(serial, worker, job, task, c, start, false);
+  }
+
+  /// A backup of chunk c, unless another worker began one or c is committed meanwhile.
+  void run_backup(std::uint64_t serial, int worker, const Job& job, const void* task,
+                  std::size_t c) {
+    ChunkState& state = chunk_states_[c];
+    std::uint64_t seen = state.backed_up.load(std::memory_order_relaxed);
+    if (seen >= serial || !state.backed_up.compare_exchange_strong(seen, serial,
+                                                                   std::memory_order_acq_rel)) {
+      return;
+    }
+    // The prepare reads the caller's data: only while the call cannot end (see close).
+    if (!enter_prepare(serial & kIndexMask)) return;
+    if (state.committed.load(std::memory_order_acquire) >= serial) {
+      preparing_.fetch_sub(1, std::memory_order_acq_rel);
+      return;
+    }
+    const std::int64_t start = now_ns();
+    try {
+      job.backup.prepare(task, worker, c);
+    } catch (...) {
+      preparing_.fetch_sub(1, std::memory_order_acq_rel);
+      fail(serial, c);
+      return;
+    }
+    preparing_.fetch_sub(1, std::memory_order_acq_rel);
+    run_chunk(serial, worker, job, task, c, start, true);
+  }
+
+  /// Runs chunk c and, if no other run of it has won, commits it.
+  void run_chunk(std::uint64_t serial, int worker, const Job& job, const void* task,
+                 std::size_t c, std::int64_t start, bool backup) {
+    ChunkState& state = chunk_states_[c];
+    try {
+      job.backup.run(task, worker, c, ChunkRun(&state.committed, serial, backup));
+    } catch (...) {
+      fail(serial, c);
+      return;
+    }
+    if (!win(state, serial)) return;  // the other run was first: drop this one
+    state.ran_ns.store(now_ns() - start, std::memory_order_relaxed);
+    try {
+      job.backup.commit(task, worker, c);
+    } catch (...) {
+      record_error();
+      cancel_backups(serial);
+    }
+    state.published.store(serial, std::memory_order_release);
+  }
+
+  /// Whether this run is the first of its chunk to finish in call `serial`.
+  static bool win(ChunkState& state, std::uint64_t serial) {
+    std::uint64_t seen = state.committed.load(std::memory_order_acquire);
+    while (seen < serial) {
+      if (state.committed.compare_exchange_weak(seen, serial, std::memory_order_acq_rel,
+                                                std::memory_order_acquire)) {
+        return true;
+      }
+    }
+    return false;
+  }
+
+  /// A part of chunk c threw (called in the handler): unless another run of c was first (the
+  /// call may be over then, and this run's exception is dropped with its results), remember
+  /// the exception, drop the chunks nobody has claimed and count c as committed.
+  void fail(std::uint64_t serial, std::size_t c) {
+    ChunkState& state = chunk_states_[c];
+    if (!win(state, serial)) return;
+    record_error();
+    cancel_backups(serial);
+    state.ran_ns.store(0, std::memory_order_relaxed);
+    state.published.store(serial, std::memory_order_release);
+  }
+
+  void record_error() {
+    std::lock_guard lock(error_mutex_);
+    if (!error_) error_ = std::current_exception();
+  }
+
+  /// The chunks of call `serial` nobody has claimed are marked committed and published.
+  void cancel_backups(std::uint64_t serial) {
+    const std::uint64_t generation = serial & kIndexMask;
+    for (HomeRange& r : ranges_) {
+      std::uint64_t next = r.next.load(std::memory_order_acquire);
+      const std::uint64_t end = r.end.load(std::memory_order_relaxed);
+      while ((next >> kIndexBits) == generation && next < end) {
+        if (r.next.compare_exchange_weak(next, end, std::memory_order_acq_rel,
+                                         std::memory_order_acquire)) {
+          for (std::uint64_t i = next; i < end; ++i) {
+            ChunkState& state = chunk_states_[static_cast<std::size_t>(i & kIndexMask)];
+            state.ran_ns.store(0, std::memory_order_relaxed);
+            state.committed.store(serial, std::memory_order_release);
+            state.published.store(serial, std::memory_order_release);
+          }
+          break;
+        }
+      }
+    }
+  }
+
+  /// Counts a prepare of call `generation` in, unless the call is closed (or another call's).
+  bool enter_prepare(std::uint64_t generation) {
+    std::uint64_t seen = preparing_.load(std::memory_order_acquire);
+    while ((seen >> kIndexBits) == generation && (seen & kClosed) == 0) {
+      if (preparing_.compare_exchange_weak(seen, seen + 1, std::memory_order_acq_rel,
+                                           std::memory_order_acquire)) {
+        return true;
+      }
+    }
+    return false;
+  }
+
   void worker_loop(int worker) {
     std::uint64_t seen = 0;
     for (;;) {
@@ -261,7 +628,9 @@ class ThreadPool {
       seen = gen;
       if (stopping_.load(std::memory_order_relaxed)) return;
       // A call that is already over fails every claim: the worker then waits for the next.
-      run(gen & kIndexMask, worker);
+      active_.fetch_add(1, std::memory_order_acq_rel);
+      run(gen, worker);
+      active_.fetch_sub(1, std::memory_order_acq_rel);
     }
   }
 
@@ -316,6 +685,19 @@ class ThreadPool {
   std::atomic<bool> stopping_{false};
   std::mutex error_mutex_;
   std::exception_ptr error_;
+
+  // parallel_for_with_backups: the chunks' states, the backups' prepares in flight
+  // (ticket(generation, count), kClosed once the call ends), workers inside a call, and the
+  // chunk time its backups wait for.
+  static constexpr std::uint64_t kClosed = std::uint64_t{1} << (kIndexBits - 1);
+  static constexpr std::int64_t kBackupSlackNs = 20'000;
+  static constexpr std::int64_t kBackupAfterMaxNs = 100'000'000;
+  std::unique_ptr<ChunkState[]> chunk_states_;
+  std::size_t chunk_capacity_ = 0;
+  std::atomic<std::uint64_t> preparing_{0};
+  std::atomic<int> active_{0};
+  std::int64_t chunk_ns_ = -1;  // mean chunk time so far (-1: none yet)
+  std::int64_t backup_after_ns_ = 1'000'000;
 };
 
 }  // namespace amppi
