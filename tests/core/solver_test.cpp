@@ -5,11 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <thread>
 #include <vector>
 
 #include "toy_models.hpp"
@@ -710,6 +712,87 @@ TEST(Solver, StartsTheRolloutsOfASnapshotModelAfterTheHeldStepsToTheBit) {
     failing.can_save = false;  // the solver must roll out from x0 then
     EXPECT_TRUE(bitwise_equal(plain, sticky_outputs(threads, failing, failing_steps)));
   }
+}
+
+/// StickyWithSnapshots whose first step on a thread other than `main_thread` after `claimed`
+/// is cleared stops (as a thread the system has descheduled) until `released`, or a 60 s way
+/// out.
+struct StallingSticky : StickyWithSnapshots {
+  static inline std::thread::id main_thread;
+  static inline std::atomic<bool> claimed{true}, stalled{false}, released{false}, gave_up{false};
+  void step(const Input& u, double dt) {
+    bool expected = false;
+    if (std::this_thread::get_id() != main_thread &&
+        claimed.compare_exchange_strong(expected, true)) {
+      stalled = true;
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (!released.load() && std::chrono::steady_clock::now() < until) {
+        std::this_thread::yield();
+      }
+      if (!released.load()) gave_up = true;
+    }
+    StickyWithSnapshots::step(u, dt);
+  }
+};
+
+/// Five updates with record_rollouts, caching, a control cost and a hold window; every output.
+template <class M>
+std::vector<double> stall_outputs(int threads, const M& model, bool stall) {
+  SolverConfig cfg = goal_config();
+  cfg.rollouts = 60;
+  cfg.iterations = 3;
+  cfg.caching_fraction = 0.2;
+  cfg.control_cost_lambda = 0.1;
+  cfg.record_rollouts = true;
+  cfg.threads = threads;
+  std::vector<double> out;
+  {
+    Solver<M, GoalCost> solver(model, GoalCost{1.0}, cfg);
+    Eigen::Vector2d x(0.0, 0.0);
+    for (int i = 0; i < 5; ++i) {
+      if (stall && i == 1) StallingSticky::claimed = false;  // the next step off the caller
+      solver.update(x, 0.05 * i, 0.05 * i + 0.15);
+      for (const auto& u : solver.inputs()) out.push_back(u[0]);
+      for (const auto& st : solver.rollout()) out.insert(out.end(), {st[0], st[1]});
+      out.push_back(solver.rollout_cost());
+      for (std::size_t k = 0; k < 60; ++k) {
+        out.push_back(solver.costs()[k]);
+        out.push_back(solver.weights()[k]);
+        for (const auto& u : solver.sample_inputs(k)) out.push_back(u[0]);
+        for (const auto& st : solver.sample_states(k)) out.push_back(st[1]);
+      }
+      x += Eigen::Vector2d(0.01, 0.02);
+    }
+    StallingSticky::claimed = true;   // no stall in later runs unless asked
+    StallingSticky::released = true;  // before the solver waits for it
+  }
+  return out;
+}
+
+// One thread stops inside a rollout and stays stopped for the next updates: the caller runs
+// its block again (a backup) and the updates go on without it, to the same bits as one thread;
+// once let go, its stale rollout is dropped. Without backups the update would wait for the
+// stopped thread, which waits for the updates to end: the 60 s way out then fails the test.
+TEST(Solver, GivesTheSameResultWhenAThreadStopsInsideARollout) {
+  StallingSticky::main_thread = std::this_thread::get_id();
+  const std::vector<double> alone = stall_outputs(1, StickyWithSnapshots{}, false);
+  int stalls = 0;
+  for (int threads : {2, 3}) {
+    // On a loaded machine the other threads may not get to a rollout in five updates: again.
+    for (int attempt = 0; attempt < 50; ++attempt) {
+      StallingSticky::stalled = false;
+      StallingSticky::released = false;
+      StallingSticky::gave_up = false;
+      EXPECT_TRUE(bitwise_equal(alone, stall_outputs(threads, StallingSticky{}, true)))
+          << threads << " threads";
+      EXPECT_FALSE(StallingSticky::gave_up.load()) << "an update waited for the stopped thread";
+      if (StallingSticky::stalled.load()) {
+        ++stalls;
+        break;
+      }
+    }
+  }
+  if (stalls == 0) GTEST_SKIP() << "no rollout ran off the caller's thread";
 }
 
 }  // namespace

@@ -138,7 +138,6 @@ class Solver {
 
     mean_.assign(steps_, default_input_);
     smoothed_.assign(steps_, default_input_);
-    samples_.assign(rollouts_ * steps_, default_input_);
     costs_.assign(rollouts_, 0.0);
     if (config_.control_cost_lambda > 0.0) {
       control_terms_.assign(rollouts_, 0.0);
@@ -162,22 +161,15 @@ class Solver {
     rollout_states_.reserve(steps_ + 1);
     stats_.reserve(static_cast<std::size_t>(config_.iterations));
 
-    const std::size_t noise_count = steps_ * static_cast<std::size_t>(input_size);
     workers_.reserve(static_cast<std::size_t>(config_.threads));
-    for (int w = 0; w < config_.threads; ++w) {
-      workers_.push_back(Worker{model, cost,
-                                std::vector<float, CacheAlignedAllocator<float>>(noise_count),
-                                BatchSlot(model, static_cast<std::size_t>(batch_lanes)),
-                                HeldStepsSlot(steps_)});
-    }
-    if (config_.record_rollouts) {
-      // States are copied in; reserve the storage now so the rollout loop does not grow it.
-      sample_states_.reserve(rollouts_ * (steps_ + 1));
-    }
+    for (int w = 0; w < config_.threads; ++w) workers_.emplace_back(model, cost, *this);
+    pool_.reserve_backup_chunks(block_count());
   }
 
   Solver(const Solver&) = delete;
   Solver& operator=(const Solver&) = delete;
+  /// Waits for the rollouts still running on other threads (runs that a backup beat).
+  ~Solver() { pool_.wait_idle(); }
 
   /// One update from state x0 at time t0, with no hold window.
   void update(const State& x0, double t0) {
@@ -209,12 +201,8 @@ class Solver {
     const double held = std::ceil((hold_until - t0) / dt - 1e-9);
     hold_steps_ = held <= 0.0 ? 0 : static_cast<std::size_t>(std::min<double>(held, steps_));
     x0_ = x0;
-    ++update_serial_;  // the workers' held steps are those of an earlier update
-    for (auto& w : workers_) w.cost = cost_;
+    ++update_serial_;  // the workers' copies and held steps are those of an earlier update
     stats_.clear();
-    if (config_.record_rollouts) {
-      sample_states_.assign(rollouts_ * (steps_ + 1), x0);
-    }
 
     for (int iteration = 0; iteration < config_.iterations; ++iteration) {
       const auto start = Clock::now();
@@ -270,7 +258,7 @@ class Solver {
   /// Input sequence of rollout k of the last iteration.
   [[nodiscard]] std::span<const Input> sample_inputs(std::size_t k) const {
     check_rollout_index(k);
-    return {samples_.data() + k * steps_, steps_};
+    return {sample_row(k), steps_};
   }
   /// States of rollout k of the last iteration (steps() + 1, x0 first); needs record_rollouts.
   [[nodiscard]] std::span<const State> sample_states(std::size_t k) const {
@@ -278,7 +266,8 @@ class Solver {
     if (!config_.record_rollouts) {
       throw std::logic_error("amppi::Solver::sample_states: record_rollouts is off");
     }
-    return {sample_states_.data() + k * (steps_ + 1), steps_ + 1};
+    const Worker& owner = workers_[static_cast<std::size_t>(block_owner_[k / block_size_])];
+    return {owner.states.data() + k * (steps_ + 1), steps_ + 1};
   }
 
   /// Replaces the warm start: the mean becomes `inputs` (clamped; padded with default_input
@@ -312,6 +301,7 @@ class Solver {
   /// the thread itself, such as lowering its scheduling priority. Not during an update.
   template <class F>
   void for_each_thread(F&& fn) {
+    pool_.wait_idle();
     pool_.for_each_worker(std::forward<F>(fn));
   }
 
@@ -322,6 +312,7 @@ class Solver {
   /// (BatchModel) is rebuilt from the edited one. Not during an update.
   template <class F>
   void edit_models(F&& fn) {
+    pool_.wait_idle();  // no rollout a backup beat may still use a model
     for (Worker& w : workers_) {
       fn(w.model);
       w.batch = BatchSlot(w.model, static_cast<std::size_t>(batch_lanes));
@@ -380,14 +371,68 @@ class Solver {
   };
   using HeldStepsSlot = std::conditional_t<has_snapshot, HeldSteps, NoHeldSteps>;
 
+  // Per block: finite costs' min, max, sum and count; sum and sum of squares of the weights.
+  struct BlockSums {
+    double lo = 0.0, hi = 0.0, cost = 0.0, weight = 0.0, weight_squared = 0.0;
+    int finite = 0;
+  };
+
+  // What a worker owns: its model and cost, its copy of what the rollouts of the current
+  // update and iteration read (made in prepare_block, so that a rollout never reads the
+  // solver's own data, which the caller changes between iterations: a rollout that a backup
+  // beat may still be running then), and what its rollouts write (published by commit_block;
+  // the input sequences and states stay here, read from the block's owner).
   // Cache-line aligned: a model's state is written at every step, and two workers' models
   // sharing a line would make the threads fight over it (false sharing).
   struct alignas(64) Worker {
+    Worker(const M& m, const C& c, const Solver& solver)
+        : model(m),
+          cost(c),
+          noise(solver.steps_ * static_cast<std::size_t>(input_size)),
+          batch(m, static_cast<std::size_t>(batch_lanes)),
+          held(solver.steps_),
+          x0(m.state()),
+          mean(solver.steps_, solver.default_input_),
+          weighted_mean(solver.config_.control_cost_lambda > 0.0 ? solver.steps_ : 0),
+          samples(solver.rollouts_ * solver.steps_, solver.default_input_),
+          costs(solver.rollouts_, 0.0),
+          control_terms(solver.config_.control_cost_lambda > 0.0 ? solver.rollouts_ : 0, 0.0) {
+      if (solver.config_.record_rollouts) {
+        states.assign(solver.rollouts_ * (solver.steps_ + 1), m.state());
+      }
+    }
     M model;
-    C cost;
+    C cost;                                                  // the update's cost_
     std::vector<float, CacheAlignedAllocator<float>> noise;  // its own cache lines
     BatchSlot batch;
     HeldStepsSlot held;
+    // Copies of the update's x0, time, hold window and number, and of the iteration's mean.
+    std::uint64_t update = 0;  // update_serial_ they were copied for (0: none)
+    std::uint64_t phase = 0;   // phase_serial_ the iteration's part was copied for
+    State x0;
+    double time = 0.0;
+    std::size_t hold_steps = 0;
+    std::uint64_t updates = 0;
+    std::uint64_t iteration = 0;
+    std::size_t cache_begin = 0, cache_end = 0;
+    bool reuse_cached_costs = false;
+    std::vector<Input> mean;
+    std::vector<Input> weighted_mean;
+    // Its rollouts' results, indexed as the solver's: K x N inputs, K costs and control terms,
+    // K x (N + 1) states (record_rollouts), the sums of the block it ran last.
+    std::vector<Input> samples;
+    std::vector<double> costs;
+    std::vector<double> control_terms;
+    std::vector<State> states;
+    BlockSums sums;
+  };
+
+  // The rollouts of one iteration, as the pool's BackupTask.
+  struct RolloutTask {
+    Solver* solver;
+    void prepare(int w, std::size_t b) const { solver->prepare_block(w, b); }
+    void run(int w, std::size_t b, const ChunkRun& run) const { solver->roll_out_block(w, b, run); }
+    void commit(int w, std::size_t b) const { solver->commit_block(w, b); }
   };
 
   static const SolverConfig& checked(const SolverConfig& config) {
@@ -441,111 +486,181 @@ class Solver {
 
   /// Fills the input sequences of all slots and rolls out those whose cost is not known.
   int sample_and_roll_out(std::uint64_t iteration) {
-    const std::size_t cache_begin = noise_free_slots_;
-    const std::size_t cache_end = cache_begin + (cache_valid_ ? cache_size_ : 0);
-    const bool reuse_cached_costs = cache_costs_known_ && !config_.record_rollouts;
+    phase_iteration_ = iteration;
+    phase_cache_begin_ = noise_free_slots_;
+    phase_cache_end_ = phase_cache_begin_ + (cache_valid_ ? cache_size_ : 0);
+    phase_reuse_cached_costs_ = cache_costs_known_ && !config_.record_rollouts;
+    ++phase_serial_;
     if (config_.control_cost_lambda > 0.0) {
       for (std::size_t i = 0; i < steps_; ++i) {
         weighted_mean_[i] = mean_[i].cwiseProduct(inverse_variance_);  // once, for every rollout
       }
     }
     // One summation block per chunk: ~64 chunks balance the workers to within ~1/64 of the
-    // phase, and update_mean finds each block's samples in the cache of the worker that drew it.
-    pool_.parallel_for(rollouts_, block_size_, [&](int w, std::size_t begin, std::size_t end) {
-      Worker& worker = workers_[static_cast<std::size_t>(w)];
-      block_owner_[begin / block_size_] = w;
-      if constexpr (has_batch) worker.batch.pending.clear();  // none left by an exception
-      for (std::size_t k = begin; k < end; ++k) {
-        Input* u = samples_.data() + k * steps_;
-        if (k < cache_begin) {
-          std::copy(mean_.begin(), mean_.end(), u);  // the mean is kept within the bounds
-        } else if (k < cache_end) {
-          const Input* cached = cache_inputs_.data() + (k - cache_begin) * steps_;
-          std::copy(cached, cached + steps_, u);
-          // The held part is the mean's, whatever the cached sequence had there.
-          std::copy(mean_.begin(), mean_.begin() + static_cast<std::ptrdiff_t>(hold_steps_), u);
-          if (reuse_cached_costs) {
-            costs_[k] = cache_costs_[k - cache_begin];
-            if (config_.control_cost_lambda > 0.0) costs_[k] += control_cost(u, k);
-            continue;
-          }
-        } else {
-          sample(worker, StreamKey{config_.seed, updates_, iteration, k}, u);
+    // phase, and update_mean finds each block's samples in the cache of the worker that drew
+    // it. A block that a descheduled worker holds is rolled out again by a free one (a backup:
+    // ThreadPool::parallel_for_with_backups), so no iteration waits for one worker.
+    pool_.parallel_for_with_backups(block_count(), RolloutTask{this});
+    std::size_t simulated = rollouts_;
+    if (phase_reuse_cached_costs_) simulated -= phase_cache_end_ - phase_cache_begin_;
+    return static_cast<int>(simulated);
+  }
+
+  /// The worker's copies of this update's and this iteration's inputs (see Worker), if it has
+  /// not made them yet.
+  void copy_inputs(Worker& worker) const {
+    if (worker.update != update_serial_) {
+      worker.cost = cost_;
+      worker.x0 = x0_;
+      worker.time = time_;
+      worker.hold_steps = hold_steps_;
+      worker.updates = updates_;
+      worker.update = update_serial_;
+    }
+    if (worker.phase != phase_serial_) {
+      std::copy(mean_.begin(), mean_.end(), worker.mean.begin());
+      if (config_.control_cost_lambda > 0.0) {
+        std::copy(weighted_mean_.begin(), weighted_mean_.end(), worker.weighted_mean.begin());
+      }
+      worker.iteration = phase_iteration_;
+      worker.cache_begin = phase_cache_begin_;
+      worker.cache_end = phase_cache_end_;
+      worker.reuse_cached_costs = phase_reuse_cached_costs_;
+      worker.phase = phase_serial_;
+    }
+  }
+
+  /// RolloutTask::prepare: the worker's copies of the inputs, and of the cached sequences (and
+  /// their costs, where known) of block b.
+  void prepare_block(int w, std::size_t b) {
+    Worker& worker = workers_[static_cast<std::size_t>(w)];
+    copy_inputs(worker);
+    const std::size_t begin = std::max(b * block_size_, worker.cache_begin);
+    const std::size_t end = std::min(block_end(b), worker.cache_end);
+    for (std::size_t k = begin; k < end; ++k) {
+      const Input* cached = cache_inputs_.data() + (k - worker.cache_begin) * steps_;
+      Input* u = worker.samples.data() + k * steps_;
+      std::copy(cached, cached + steps_, u);
+      // The held part is the mean's, whatever the cached sequence had there.
+      std::copy(mean_.begin(), mean_.begin() + static_cast<std::ptrdiff_t>(hold_steps_), u);
+      if (worker.reuse_cached_costs) worker.costs[k] = cache_costs_[k - worker.cache_begin];
+    }
+  }
+
+  /// RolloutTask::run: samples and rolls out block b in the worker's own storage; stops early
+  /// once another worker has committed the block.
+  void roll_out_block(int w, std::size_t b, const ChunkRun& run) {
+    Worker& worker = workers_[static_cast<std::size_t>(w)];
+    const std::size_t begin = b * block_size_;
+    const std::size_t end = block_end(b);
+    const bool control = config_.control_cost_lambda > 0.0;
+    if constexpr (has_batch) worker.batch.pending.clear();  // none left by an exception
+    for (std::size_t k = begin; k < end; ++k) {
+      if (run.superseded()) return;
+      Input* u = worker.samples.data() + k * steps_;
+      if (k < worker.cache_begin) {
+        std::copy(worker.mean.begin(), worker.mean.end(), u);  // within the bounds
+      } else if (k < worker.cache_end) {
+        if (worker.reuse_cached_costs) {  // the sequence and cost are prepare_block's
+          if (control) worker.costs[k] += control_cost(worker, u, k);
+          continue;
         }
-        if constexpr (has_batch) {
-          if (config_.use_batch_model) {
-            worker.batch.pending.push_back(k);
-            if (static_cast<int>(worker.batch.pending.size()) == batch_lanes) {
-              simulate_batch(worker);
-            }
-            continue;
-          }
-        }
-        costs_[k] = simulate(worker, u, state_record(k));
+      } else {
+        sample(worker, StreamKey{config_.seed, worker.updates, worker.iteration, k}, u);
       }
       if constexpr (has_batch) {
-        if (!worker.batch.pending.empty()) simulate_batch(worker);
-      }
-      if (config_.control_cost_lambda > 0.0) {
-        for (std::size_t k = std::max(begin, cache_begin); k < end; ++k) {
-          if (reuse_cached_costs && k < cache_end) continue;  // added above
-          costs_[k] += control_cost(samples_.data() + k * steps_, k);
+        if (config_.use_batch_model) {
+          worker.batch.pending.push_back(k);
+          if (static_cast<int>(worker.batch.pending.size()) == batch_lanes) {
+            simulate_batch(worker);
+          }
+          continue;
         }
       }
-      summarize_costs(begin / block_size_);  // while the costs are in this core's cache
-    });
-    std::size_t simulated = rollouts_;
-    if (reuse_cached_costs) simulated -= cache_end - cache_begin;
-    return static_cast<int>(simulated);
+      worker.costs[k] = simulate(worker, u, state_record(worker, k), &run);
+    }
+    if constexpr (has_batch) {
+      if (!worker.batch.pending.empty()) simulate_batch(worker);
+    }
+    if (control) {
+      for (std::size_t k = std::max(begin, worker.cache_begin); k < end; ++k) {
+        if (worker.reuse_cached_costs && k < worker.cache_end) continue;  // added above
+        worker.costs[k] += control_cost(worker, worker.samples.data() + k * steps_, k);
+      }
+    }
+    summarize_costs(worker, b);  // while the costs are in this core's cache
+  }
+
+  /// RolloutTask::commit: block b's costs and sums into the solver's; its samples and states
+  /// are read from this worker from now on.
+  void commit_block(int w, std::size_t b) {
+    const Worker& worker = workers_[static_cast<std::size_t>(w)];
+    block_owner_[b] = w;
+    block_sums_[b] = worker.sums;
+    const auto begin = static_cast<std::ptrdiff_t>(b * block_size_);
+    const auto end = static_cast<std::ptrdiff_t>(block_end(b));
+    std::copy(worker.costs.begin() + begin, worker.costs.begin() + end, costs_.begin() + begin);
+    if (config_.control_cost_lambda > 0.0) {
+      std::copy(worker.control_terms.begin() + begin, worker.control_terms.begin() + end,
+                control_terms_.begin() + begin);
+    }
+  }
+
+  /// Input sequence of rollout k of the last iteration: in the worker that committed its block.
+  [[nodiscard]] const Input* sample_row(std::size_t k) const {
+    const Worker& owner = workers_[static_cast<std::size_t>(block_owner_[k / block_size_])];
+    return owner.samples.data() + k * steps_;
   }
 
   /// SolverConfig::control_cost_lambda's term for the inputs u of rollout k, around the mean
   /// they were drawn from; remembered per rollout, so that the cache keeps the rollout's own
   /// cost (refill_cache) and the term follows the mean of the iteration that reuses it.
-  double control_cost(const Input* u, std::size_t k) {
+  double control_cost(Worker& worker, const Input* u, std::size_t k) const {
     double sum = 0.0;
-    for (std::size_t i = hold_steps_; i < steps_; ++i) {
-      sum += weighted_mean_[i].dot(u[i] - mean_[i]);
+    for (std::size_t i = worker.hold_steps; i < steps_; ++i) {
+      sum += worker.weighted_mean[i].dot(u[i] - worker.mean[i]);
     }
     const double term = config_.control_cost_lambda * sum;
-    control_terms_[k] = term;
+    worker.control_terms[k] = term;
     return term;
   }
 
-  State* state_record(std::size_t k) {
-    return config_.record_rollouts ? sample_states_.data() + k * (steps_ + 1) : nullptr;
+  State* state_record(Worker& worker, std::size_t k) const {
+    return config_.record_rollouts ? worker.states.data() + k * (steps_ + 1) : nullptr;
   }
 
   void sample(Worker& worker, const StreamKey& key, Input* u) const {
     NormalStream(key).fill(worker.noise.data(), worker.noise.size());
-    for (std::size_t i = 0; i < hold_steps_; ++i) u[i] = mean_[i];
+    for (std::size_t i = 0; i < worker.hold_steps; ++i) u[i] = worker.mean[i];
     const float* eps = worker.noise.data();
-    for (std::size_t i = hold_steps_; i < steps_; ++i) {
+    for (std::size_t i = worker.hold_steps; i < steps_; ++i) {
       const Eigen::Map<const Eigen::Matrix<float, input_size, 1>> noise(
           eps + i * static_cast<std::size_t>(input_size));
-      u[i] = clamp(mean_[i] + noise_std_.cwiseProduct(noise.template cast<double>()));
+      u[i] = clamp(worker.mean[i] + noise_std_.cwiseProduct(noise.template cast<double>()));
     }
   }
 
   /// Rolls out u from x0 in the worker's model; returns J (eq. (6)). Records states if asked.
   /// A SnapshotModel starts after the held steps, which every rollout of an update shares (u
   /// holds the mean's inputs there): from the worker's save, with their cost and states. The
-  /// same steps in the same order either way, so the same bits.
-  double simulate(Worker& worker, const Input* u, State* record) const {
+  /// same steps in the same order either way, so the same bits. Reads the worker's copies of
+  /// the update's inputs (copy_inputs). Returns NaN early once `run` is superseded.
+  double simulate(Worker& worker, const Input* u, State* record, const ChunkRun* run) const {
     std::size_t first = 0;
     double cost = 0.0;
     if constexpr (has_snapshot) {
-      if (hold_steps_ > 0 && run_held_steps(worker)) {
+      if (worker.hold_steps > 0 && run_held_steps(worker)) {
         const HeldSteps& held = worker.held;
         worker.model.restore(held.snapshot);
-        first = hold_steps_;
+        first = worker.hold_steps;
         cost = held.cost;
         if (record) std::copy(held.states.begin(), held.states.end(), record + 1);
       }
     }
-    if (first == 0) worker.model.reset(x0_);
-    if (record) record[0] = x0_;
+    if (first == 0) worker.model.reset(worker.x0);
+    if (record) record[0] = worker.x0;
     for (std::size_t i = first; i < steps_; ++i) {
+      if (run != nullptr && run->superseded()) return std::numeric_limits<double>::quiet_NaN();
       advance(worker, u[i], i, cost);
       if (record) record[i + 1] = worker.model.state();
     }
@@ -558,7 +673,7 @@ class Solver {
   void advance(Worker& worker, const Input& u_i, std::size_t i, double& cost) const {
     worker.model.step(u_i, config_.dt);
     const State& x = worker.model.state();
-    cost += worker.cost.stage(x, u_i, time_ + static_cast<double>(i) * config_.dt);
+    cost += worker.cost.stage(x, u_i, worker.time + static_cast<double>(i) * config_.dt);
   }
 
   /// The held steps of this update from x0 under the mean's inputs, run once per worker and
@@ -567,17 +682,17 @@ class Solver {
     requires has_snapshot
   {
     HeldSteps& held = worker.held;
-    if (held.update == update_serial_) return held.saved;
-    worker.model.reset(x0_);
+    if (held.update == worker.update) return held.saved;
+    worker.model.reset(worker.x0);
     double cost = 0.0;
     held.states.clear();
-    for (std::size_t i = 0; i < hold_steps_; ++i) {
-      advance(worker, mean_[i], i, cost);
+    for (std::size_t i = 0; i < worker.hold_steps; ++i) {
+      advance(worker, worker.mean[i], i, cost);
       held.states.push_back(worker.model.state());
     }
     held.cost = cost;
     held.saved = worker.model.save(held.snapshot);
-    held.update = update_serial_;  // last: a step that threw leaves the run to be redone
+    held.update = worker.update;  // last: a step that threw leaves the run to be redone
     return held.saved;
   }
 
@@ -645,18 +760,18 @@ class Solver {
         std::array<const Input*, lanes> sequence;
         std::array<State*, lanes> record{};
         for (std::size_t l = 0; l < lanes; ++l) {
-          sequence[l] = samples_.data() + slot.pending[std::min(l, n - 1)] * steps_;
-          if (l < n) record[l] = state_record(slot.pending[l]);
-          if (record[l]) record[l][0] = x0_;
+          sequence[l] = worker.samples.data() + slot.pending[std::min(l, n - 1)] * steps_;
+          if (l < n) record[l] = state_record(worker, slot.pending[l]);
+          if (record[l]) record[l][0] = worker.x0;
         }
         std::array<double, lanes> cost{};
         std::array<const Input*, lanes> u;
         const bool recording = config_.record_rollouts;
-        slot.batch.reset(x0_);
+        slot.batch.reset(worker.x0);
         for (std::size_t i = 0; i < steps_; ++i) {
           for (std::size_t l = 0; l < lanes; ++l) u[l] = sequence[l] + i;
           slot.batch.step(u, config_.dt);
-          const double t = time_ + static_cast<double>(i) * config_.dt;
+          const double t = worker.time + static_cast<double>(i) * config_.dt;
           if constexpr (BatchCostFor<C, M>) {
             const std::array<double, lanes> stage = worker.cost.stage(slot.batch, u, t);
             // Every lane, a fixed count that vectorises (the padding lanes' sums are dropped).
@@ -677,7 +792,7 @@ class Solver {
         for (std::size_t l = 0; l < n; ++l) {
           slot.batch.read(static_cast<int>(l), slot.lane_state);
           cost[l] += worker.cost.terminal(slot.lane_state);
-          costs_[slot.pending[l]] = cost[l];
+          worker.costs[slot.pending[l]] = cost[l];
         }
         slot.pending.clear();
       } catch (...) {
@@ -689,15 +804,16 @@ class Solver {
     return nullptr;
   }
 
-  /// Min, max, sum and count of block b's finite costs, into block_sums_[b].
-  void summarize_costs(std::size_t b) {
-    BlockSums& sums = block_sums_[b];
+  /// Min, max, sum and count of the finite costs of block b, which the worker rolled out, into
+  /// its sums.
+  void summarize_costs(Worker& worker, std::size_t b) const {
+    BlockSums& sums = worker.sums;
     sums.lo = std::numeric_limits<double>::infinity();
     sums.hi = -std::numeric_limits<double>::infinity();
     sums.cost = 0.0;
     sums.finite = 0;
     for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
-      const double j = costs_[k];
+      const double j = worker.costs[k];
       if (!std::isfinite(j)) continue;
       sums.lo = std::min(sums.lo, j);
       sums.hi = std::max(sums.hi, j);
@@ -824,7 +940,7 @@ class Solver {
       for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
         const double weight = weights_[k] /= total;  // normalised here, where it is read
         if (weight == 0.0) continue;
-        const Input* u = samples_.data() + k * steps_;
+        const Input* u = sample_row(k);
         for (std::size_t i = first; i < steps_; ++i) sum[i] += weight * u[i];
       }
     });
@@ -854,9 +970,8 @@ class Solver {
                       order_.end(), better);
     for (std::size_t c = 0; c < cache_size_; ++c) {
       const std::size_t k = order_[c];
-      std::copy(samples_.begin() + static_cast<std::ptrdiff_t>(k * steps_),
-                samples_.begin() + static_cast<std::ptrdiff_t>((k + 1) * steps_),
-                cache_inputs_.begin() + static_cast<std::ptrdiff_t>(c * steps_));
+      const Input* u = sample_row(k);
+      std::copy(u, u + steps_, cache_inputs_.begin() + static_cast<std::ptrdiff_t>(c * steps_));
       // The rollout's own cost: the control-cost term is added anew around the next mean.
       cache_costs_[c] =
           config_.control_cost_lambda > 0.0 ? costs_[k] - control_terms_[k] : costs_[k];
@@ -865,10 +980,14 @@ class Solver {
     cache_costs_known_ = true;
   }
 
-  /// The optimal rollout: inputs() from x0, recorded in rollout_states_.
+  /// The optimal rollout: inputs() from x0, recorded in rollout_states_, on the caller's own
+  /// worker (its copies brought up to date first: it may have rolled out nothing this update).
   void roll_out_mean() {
+    ++phase_serial_;
+    Worker& worker = workers_.front();
+    copy_inputs(worker);
     rollout_states_.assign(steps_ + 1, x0_);
-    rollout_cost_ = simulate(workers_.front(), mean_.data(), rollout_states_.data());
+    rollout_cost_ = simulate(worker, mean_.data(), rollout_states_.data(), nullptr);
   }
 
   SolverConfig config_;
@@ -895,10 +1014,15 @@ class Solver {
   std::uint64_t update_serial_ = 0;  // counts update() calls, never reset (HeldSteps::update)
   std::size_t hold_steps_ = 0;
   std::uint64_t updates_ = 0;
+  // The iteration being rolled out, as copy_inputs copies it: its number, its slots of cached
+  // sequences [begin, end), whether their costs are known, and a serial counting iterations.
+  std::uint64_t phase_iteration_ = 0;
+  std::size_t phase_cache_begin_ = 0, phase_cache_end_ = 0;
+  bool phase_reuse_cached_costs_ = false;
+  std::uint64_t phase_serial_ = 0;
 
   std::vector<Input> mean_;
   std::vector<Input> smoothed_;  // scratch: the smoother's output
-  std::vector<Input> samples_;   // K x N, rollout-major
   std::vector<double> costs_;
   std::vector<double> weights_;
   std::vector<std::size_t> order_;
@@ -911,11 +1035,6 @@ class Solver {
   };
   std::unique_ptr<BlockClaim[]> block_claimed_;
   std::vector<Input> partial_;     // blocks x N: each block's weighted input sums
-  // Per block: finite costs' min, max, sum and count; sum and sum of squares of the weights.
-  struct BlockSums {
-    double lo = 0.0, hi = 0.0, cost = 0.0, weight = 0.0, weight_squared = 0.0;
-    int finite = 0;
-  };
   std::vector<BlockSums> block_sums_;
   double cost_lo_ = 0.0, cost_half_range_ = 0.0, weight_total_ = 1.0;
   // Below this K the block passes run on the caller: forking costs more than it saves.
@@ -928,7 +1047,6 @@ class Solver {
   bool cache_valid_ = false;
   bool cache_costs_known_ = false;
 
-  std::vector<State> sample_states_;  // K x (N + 1) when record_rollouts
   std::vector<State> rollout_states_;
   double rollout_cost_ = 0.0;
   std::vector<IterationStats> stats_;
