@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <new>
@@ -19,6 +20,11 @@
 #include <type_traits>
 #include <utility>
 #include <vector>
+
+#if defined(__linux__)
+#include <pthread.h>
+#include <time.h>
+#endif
 
 namespace amppi {
 
@@ -80,9 +86,12 @@ concept BackupTask =
 /// did them. A worker the operating system has not run yet (descheduled by another process, or
 /// still waking up) finds its range taken by the others and joins a later call; only a chunk
 /// already started is waited for. `parallel_for_with_backups` does not wait for that either: a
-/// free worker runs a started chunk again once it has taken about twice a chunk's usual time,
-/// and the first run to finish is committed (MapReduce's backup tasks; the work is split into
-/// prepare / run / commit for it, see BackupTask). With one core taken by another program, two
+/// free worker runs a started chunk again once it has taken about twice a chunk's usual time
+/// and its runner's thread has stopped getting CPU time (on Linux; elsewhere the time alone
+/// decides), and the first run to finish is committed (MapReduce's backup tasks; the work is
+/// split into prepare / run / commit for it, see BackupTask). The CPU-time test matters: on
+/// time alone, in the door example in real time (the controller preempting the workers for
+/// short spells), 2576 of 11220 calls had a backup and 42 backups won. With one core taken by another program, two
 /// workers then do the work of the share of the cores the system gives them: beside a busy
 /// loop on 2 cores, the solver's update on 2 workers is 1.1-1.2x as fast as on one, where plain
 /// chunks read 0.9-1.0x (a worker descheduled inside a chunk held the call for its time
@@ -104,6 +113,16 @@ class ThreadPool {
     for (int w = 1; w < workers; ++w) {
       threads_.emplace_back([this, w] { worker_loop(w); });
     }
+    clocks_.assign(static_cast<std::size_t>(workers), kNoClock);
+#if defined(__linux__)
+    for (int w = 1; w < workers; ++w) {
+      clockid_t id{};
+      pthread_t thread = threads_[static_cast<std::size_t>(w - 1)].native_handle();
+      if (pthread_getcpuclockid(thread, &id) == 0) {
+        clocks_[static_cast<std::size_t>(w)] = static_cast<std::int64_t>(id);
+      }
+    }
+#endif
   }
 
   ThreadPool(const ThreadPool&) = delete;
@@ -139,11 +158,11 @@ class ThreadPool {
 
   /// Runs task over chunks [0, chunks) (see BackupTask) and returns when every chunk has been
   /// committed. A worker with nothing left to claim runs again, as a backup, a chunk that another
-  /// worker started longer ago than about twice a chunk's usual time and has not finished
-  /// (descheduled by another process, say); whichever run finishes first is committed, the other
-  /// sees ChunkRun::superseded() and its results are dropped. So no call waits for a worker
-  /// that is not running, even one holding a started chunk, and a run may outlive the call that
-  /// began it (see wait_idle()). Exceptions are rethrown as by parallel_for.
+  /// worker started longer ago than about twice a chunk's usual time and that is not getting
+  /// CPU time (descheduled by another process, say); whichever run finishes first is committed,
+  /// the other sees ChunkRun::superseded() and its results are dropped. So no call waits for a
+  /// worker that is not running, even one holding a started chunk, and a run may outlive the
+  /// call that began it (see wait_idle()). Exceptions are rethrown as by parallel_for.
   template <BackupTask T>
   void parallel_for_with_backups(std::size_t chunks, const T& task) {
     if (chunks == 0) return;
@@ -229,6 +248,7 @@ class ThreadPool {
     std::atomic<std::uint64_t> committed{0};
     std::atomic<std::uint64_t> published{0};
     std::atomic<std::int64_t> start_ns{0};  // when the original run began
+    std::atomic<int> runner{0};             // the worker running the original
     std::atomic<std::int64_t> ran_ns{0};    // how long the committed run took
   };
   // A task copy in a worker's frame.
@@ -395,6 +415,13 @@ class ThreadPool {
                               " chunks (at most 2^32 - 1 per call)");
     }
     job_ = job;
+#if defined(__linux__)
+    clockid_t caller{};
+    caller_clock_.store(pthread_getcpuclockid(pthread_self(), &caller) == 0
+                            ? static_cast<std::int64_t>(caller)
+                            : kNoClock,
+                        std::memory_order_relaxed);
+#endif
     const auto workers = static_cast<std::size_t>(workers_);
     const std::uint64_t serial = generation_.load(std::memory_order_relaxed) + 1;
     const std::uint64_t generation = serial & kIndexMask;
@@ -453,7 +480,15 @@ class ThreadPool {
     }
     constexpr std::size_t none = ~std::size_t{0};
     std::size_t open = 0;  // chunks below it are committed
-    for (int polls = 0;;) {
+    // A chunk past its time gets a backup only if its runner is not running: its CPU time,
+    // sampled twice a probe apart, must have grown by less than a quarter of the wall time
+    // (a runner preempted for a moment, or moved to another core, is left alone).
+    std::size_t probed = none;
+    std::int64_t probe_wall = 0, probe_cpu = 0;
+    const std::int64_t probe_ns =
+        std::max<std::int64_t>(kProbeMinNs, job.backup.backup_after_ns / 8);
+    std::int64_t idle_since = now_ns();  // since when nothing was done
+    for (;;) {
       while (open < job.n &&
              chunk_states_[open].committed.load(std::memory_order_acquire) >= serial) {
         ++open;
@@ -461,23 +496,94 @@ class ThreadPool {
       if (open == job.n) return;
       std::size_t due = none;
       const std::int64_t now = now_ns();
+      std::int64_t next_due = now + job.backup.backup_after_ns;  // for a chunk not started yet
       for (std::size_t k = open; k < job.n && due == none; ++k) {
         const ChunkState& state = chunk_states_[k];
         if (state.committed.load(std::memory_order_acquire) >= serial) continue;
-        if (state.started.load(std::memory_order_acquire) == serial &&
-            state.backed_up.load(std::memory_order_relaxed) < serial &&
-            now - state.start_ns.load(std::memory_order_relaxed) >= job.backup.backup_after_ns) {
-          due = k;
+        if (state.started.load(std::memory_order_acquire) != serial ||
+            state.backed_up.load(std::memory_order_relaxed) >= serial) {
+          continue;
+        }
+        const std::int64_t at =
+            state.start_ns.load(std::memory_order_relaxed) + job.backup.backup_after_ns;
+        if (at > now) {
+          next_due = std::min(next_due, at);
+          continue;
+        }
+        if (probed == k && now - probe_wall < probe_ns) {
+          next_due = std::min(next_due, probe_wall + probe_ns);
+          continue;
+        }
+        const std::int64_t cpu = cpu_time_ns(state.runner.load(std::memory_order_relaxed));
+        if (cpu < 0 || (probed == k && 4 * (cpu - probe_cpu) < now - probe_wall)) {
+          due = k;  // not running (or no CPU clock to tell: the time alone decides)
+        } else {    // a new probe, or the runner ran: look again a probe later
+          probed = k;
+          probe_wall = now;
+          probe_cpu = cpu;
+          next_due = std::min(next_due, now + probe_ns);
         }
       }
       if (due != none) {
         run_backup(serial, worker, job, task, due);
-        polls = 0;
-      } else if (++polls < kPauses) {
-        cpu_relax();
-      } else {
+        idle_since = now_ns();
+      } else if (now - idle_since < kSpinNs) {
+        for (int i = 0; i < 16; ++i) cpu_relax();
+      } else if (worker != 0) {
         std::this_thread::yield();
+      } else {
+        // The caller blocks until a chunk is committed or the next backup falls due: a core
+        // left idle is where the kernel can move a worker that another thread preempted (the
+        // controller, say); polling here as the workers do made 1-3 % of the real-time runs'
+        // plans late instead of 0-0.3 % (load.py, every experiment alone and beside a busy
+        // loop).
+        wait_for_commit(serial, open, job.n, next_due);
       }
+    }
+  }
+
+  /// The caller's sleep in a backup call: until a chunk from `open` on is committed (a worker
+  /// that commits one while the caller sleeps wakes it) or the steady clock reaches `until_ns`.
+  void wait_for_commit(std::uint64_t serial, std::size_t open, std::size_t chunks,
+                       std::int64_t until_ns) {
+    const auto some_committed = [&] {
+      for (std::size_t k = open; k < chunks; ++k) {
+        if (chunk_states_[k].committed.load(std::memory_order_seq_cst) >= serial) return true;
+      }
+      return false;
+    };
+    const std::chrono::steady_clock::time_point until{std::chrono::nanoseconds(until_ns)};
+    std::unique_lock lock(commit_mutex_);
+    // Sequentially consistent with the committed flags' compare-and-swap (win) and the load in
+    // notify_caller: either the scan below sees the commit, or the committer sees
+    // caller_waiting_ and notifies (after taking the mutex, so once this thread waits).
+    caller_waiting_.store(true, std::memory_order_seq_cst);
+    while (!some_committed() && std::chrono::steady_clock::now() < until) {
+      commit_wake_.wait_until(lock, until);
+    }
+    caller_waiting_.store(false, std::memory_order_relaxed);
+  }
+
+  /// CPU time of worker w's thread [ns]; -1 where it cannot be read.
+  std::int64_t cpu_time_ns(int w) const {
+    const std::int64_t clock = w == 0 ? caller_clock_.load(std::memory_order_relaxed)
+                                      : clocks_[static_cast<std::size_t>(w)];
+#if defined(__linux__)
+    timespec t{};
+    if (clock != kNoClock && clock_gettime(static_cast<clockid_t>(clock), &t) == 0) {
+      return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
+    }
+#else
+    (void)clock;
+#endif
+    return -1;
+  }
+
+  /// After a commit: wakes the caller if it sleeps in wait_for_commit.
+  void notify_caller() {
+    if (caller_waiting_.load(std::memory_order_seq_cst)) {
+      { std::lock_guard lock(commit_mutex_); }
+      commit_wake_.notify_one();
     }
   }
 
@@ -494,6 +600,7 @@ class ThreadPool {
     }
     const std::int64_t start = now_ns();
     state.start_ns.store(start, std::memory_order_relaxed);
+    state.runner.store(worker, std::memory_order_relaxed);
     state.started.store(serial, std::memory_order_release);
     run_chunk(serial, worker, job, task, c, start, false);
   }
@@ -544,13 +651,14 @@ class ThreadPool {
       cancel_backups(serial);
     }
     state.published.store(serial, std::memory_order_release);
+    if (worker != 0) notify_caller();
   }
 
   /// Whether this run is the first of its chunk to finish in call `serial`.
   static bool win(ChunkState& state, std::uint64_t serial) {
     std::uint64_t seen = state.committed.load(std::memory_order_acquire);
     while (seen < serial) {
-      if (state.committed.compare_exchange_weak(seen, serial, std::memory_order_acq_rel,
+      if (state.committed.compare_exchange_weak(seen, serial, std::memory_order_seq_cst,
                                                 std::memory_order_acquire)) {
         return true;
       }
@@ -568,6 +676,7 @@ class ThreadPool {
     cancel_backups(serial);
     state.ran_ns.store(0, std::memory_order_relaxed);
     state.published.store(serial, std::memory_order_release);
+    notify_caller();
   }
 
   void record_error() {
@@ -587,7 +696,7 @@ class ThreadPool {
           for (std::uint64_t i = next; i < end; ++i) {
             ChunkState& state = chunk_states_[static_cast<std::size_t>(i & kIndexMask)];
             state.ran_ns.store(0, std::memory_order_relaxed);
-            state.committed.store(serial, std::memory_order_release);
+            state.committed.store(serial, std::memory_order_seq_cst);
             state.published.store(serial, std::memory_order_release);
           }
           break;
@@ -696,6 +805,16 @@ class ThreadPool {
   std::size_t chunk_capacity_ = 0;
   std::atomic<std::uint64_t> preparing_{0};
   std::atomic<int> active_{0};
+  // The workers' CPU clocks (a clockid_t, or kNoClock: outside its range), the caller's of
+  // this call; the shortest probe of a runner's CPU time.
+  static constexpr std::int64_t kNoClock = std::numeric_limits<std::int64_t>::min();
+  static constexpr std::int64_t kProbeMinNs = 50'000;
+  static constexpr std::int64_t kSpinNs = 20'000;  // a backup call's pauses, as the join's
+  std::vector<std::int64_t> clocks_;
+  std::atomic<std::int64_t> caller_clock_{kNoClock};
+  std::mutex commit_mutex_;  // the caller's sleep in a backup call (wait_for_commit)
+  std::condition_variable commit_wake_;
+  std::atomic<bool> caller_waiting_{false};
   std::int64_t chunk_ns_ = -1;  // mean chunk time so far (-1: none yet)
   std::int64_t backup_after_ns_ = 1'000'000;
 };
