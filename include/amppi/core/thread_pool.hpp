@@ -85,21 +85,22 @@ concept BackupTask =
 /// No parallel_for waits for a particular worker: it returns when every chunk is done, whoever
 /// did them. A worker the operating system has not run yet (descheduled by another process, or
 /// still waking up) finds its range taken by the others and joins a later call; only a chunk
-/// already started is waited for. `parallel_for_with_backups` does not wait for that either: a
-/// free worker runs a started chunk again once it has taken about twice a chunk's usual time
-/// and its runner's thread has stopped getting CPU time (on Linux; elsewhere the time alone
-/// decides), and the first run to finish is committed (MapReduce's backup tasks; the work is
-/// split into prepare / run / commit for it, see BackupTask). The CPU-time test matters: on
-/// time alone, in the door example in real time (the controller preempting the workers for
-/// short spells), 2576 of 11220 calls had a backup and 42 backups won. With one core taken by another program, two
-/// workers then do the work of the share of the cores the system gives them: beside a busy
-/// loop on 2 cores, the solver's update on 2 workers is 1.1-1.2x as fast as on one, where plain
-/// chunks read 0.9-1.0x (a worker descheduled inside a chunk held the call for its time
-/// slice). Workers poll for up to a millisecond before sleeping (yielding
-/// the core to any other runnable thread after the first ~20 us), which keeps the fork latency
-/// at a few microseconds between the solver's phases without burning a core while the solver
-/// is idle; the caller's join spins ~20 us, then blocks. One call at a time: the pool is not
-/// meant to be shared between callers.
+/// already started is waited for. `parallel_for_with_backups` does not wait for that either:
+/// the caller, with nothing left to claim, runs a started chunk again once it has taken about
+/// twice a chunk's usual time and its runner's thread has stopped getting CPU time (on Linux;
+/// elsewhere the time alone decides), and the first run to finish is committed (MapReduce's
+/// backup tasks; the work is split into prepare / run / commit for it, see BackupTask). The
+/// CPU-time test matters: on time alone, in the door example in real time (the controller
+/// preempting the workers for short spells), 2576 of 11220 calls had a backup and 42 of the
+/// backups won. Beside a busy loop in the same session (3 threads on 2 cores), the pendulum's
+/// update on 2 workers is then 1.2x as fast as on one, where plain chunks read 1.0-1.1x (a
+/// worker descheduled inside a chunk held the call for the other thread's time slice); with
+/// the loop in a session of its own (autogroup: the process gets one core) both read 1.0x.
+/// Workers poll for up to a millisecond before sleeping (yielding the core to any other
+/// runnable thread after the first ~20 us), which keeps the fork latency at a few microseconds
+/// between the solver's phases without burning a core while the solver is idle; the caller's
+/// join spins ~20 us, then blocks (in a backup call, until a commit or the next backup check).
+/// One call at a time: the pool is not meant to be shared between callers.
 class ThreadPool {
  public:
   /// Starts workers - 1 threads. Throws std::invalid_argument if `workers` < 1.
@@ -157,7 +158,7 @@ class ThreadPool {
   }
 
   /// Runs task over chunks [0, chunks) (see BackupTask) and returns when every chunk has been
-  /// committed. A worker with nothing left to claim runs again, as a backup, a chunk that another
+  /// committed. The caller, with nothing left to claim, runs again, as a backup, a chunk that a
   /// worker started longer ago than about twice a chunk's usual time and that is not getting
   /// CPU time (descheduled by another process, say); whichever run finishes first is committed,
   /// the other sees ChunkRun::superseded() and its results are dropped. So no call waits for a
@@ -466,7 +467,8 @@ class ThreadPool {
   }
 
   /// A worker's part of parallel_for_with_backups call `serial`: `first` (if any, already
-  /// claimed), then what it can claim, then backups until every chunk is committed.
+  /// claimed), then what it can claim; on the caller, then backups until every chunk is
+  /// committed.
   void run_backups(std::uint64_t serial, int worker, const Job& job, const void* task,
                    const std::size_t* first) {
     const std::uint64_t generation = serial & kIndexMask;
@@ -478,11 +480,21 @@ class ThreadPool {
       HomeRange& range = ranges_[(self + i) % workers];
       while (claim(range, generation, c)) run_original(serial, worker, job, task, c);
     }
+    // Only the caller runs backups. A worker waiting here would spin on the core (sleeping,
+    // it would start the next call late: ~40 us a phase), and a spinning worker makes the
+    // runner it watches look stopped when the two share a CPU quota (an autogroup beside a busy
+    // loop: the pool read 0.89-0.96x there, against 0.99-1.01x without backups). A backup of
+    // the caller's own chunk would save little anyway: the call ends after the caller's serial
+    // part, whenever the caller gets its core back.
+    if (worker != 0) return;
     constexpr std::size_t none = ~std::size_t{0};
     std::size_t open = 0;  // chunks below it are committed
     // A chunk past its time gets a backup only if its runner is not running: its CPU time,
-    // sampled twice a probe apart, must have grown by less than a quarter of the wall time
-    // (a runner preempted for a moment, or moved to another core, is left alone).
+    // sampled twice a probe apart (the caller asleep between), must have grown by less than a
+    // quarter of the wall time; a runner preempted for a moment, or moved to another core, is
+    // left alone. Probes of at least 0.5 ms: with 50 us, beside a busy loop in another session
+    // (the process's threads sharing one core's worth), the pool read 0.87-1.03x for 0.98-1.07x
+    // without backups, a worker waiting for its group's turn taken for stopped.
     std::size_t probed = none;
     std::int64_t probe_wall = 0, probe_cpu = 0;
     const std::int64_t probe_ns =
@@ -529,8 +541,6 @@ class ThreadPool {
         idle_since = now_ns();
       } else if (now - idle_since < kSpinNs) {
         for (int i = 0; i < 16; ++i) cpu_relax();
-      } else if (worker != 0) {
-        std::this_thread::yield();
       } else {
         // The caller blocks until a chunk is committed or the next backup falls due: a core
         // left idle is where the kernel can move a worker that another thread preempted (the
@@ -808,7 +818,7 @@ class ThreadPool {
   // The workers' CPU clocks (a clockid_t, or kNoClock: outside its range), the caller's of
   // this call; the shortest probe of a runner's CPU time.
   static constexpr std::int64_t kNoClock = std::numeric_limits<std::int64_t>::min();
-  static constexpr std::int64_t kProbeMinNs = 50'000;
+  static constexpr std::int64_t kProbeMinNs = 500'000;
   static constexpr std::int64_t kSpinNs = 20'000;  // a backup call's pauses, as the join's
   std::vector<std::int64_t> clocks_;
   std::atomic<std::int64_t> caller_clock_{kNoClock};
