@@ -5,11 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <numbers>
+#include <optional>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -290,6 +293,83 @@ TEST(Runtime, RealTimeSchedulingPutsTheControllerAheadAndSaysHow) {
   cfg.planner_nice = 20;
   EXPECT_THROW(FlightRuntime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg),
                std::invalid_argument);
+}
+
+/// FreeFlightCost that counts the stage costs evaluated on a real-time thread (SCHED_FIFO or
+/// SCHED_RR): which threads the planner's rollouts run on, seen from inside them.
+struct PolicyCountingCost {
+  FreeFlightCost cost;
+  std::shared_ptr<std::atomic<int>> evaluated = std::make_shared<std::atomic<int>>(0);
+  std::shared_ptr<std::atomic<int>> on_realtime = std::make_shared<std::atomic<int>>(0);
+  [[nodiscard]] double stage(const FreeFlightState& x, const FreeFlightModel::Input& u,
+                             double t) const {
+    evaluated->fetch_add(1, std::memory_order_relaxed);
+    if (this_thread_is_realtime()) on_realtime->fetch_add(1, std::memory_order_relaxed);
+    return cost.stage(x, u, t);
+  }
+  [[nodiscard]] double terminal(const FreeFlightState& x) const { return cost.terminal(x); }
+};
+
+// A SCHED_FIFO controller starts the planner thread, which would inherit its policy (as would
+// workers a solver started on a real-time thread): then the planner ran ahead of every other
+// process until the kernel's real-time throttling stopped it for the rest of each second. The
+// planner's threads must leave real-time scheduling, whoever made them.
+TEST(Runtime, ThePlannersThreadsNeverRunUnderTheControllersRealTimePolicy) {
+  FreeFlightModel model;
+  FreeFlightPlant plant;
+  ModeMachine<FreeFlightState> modes;
+  PolicyCountingCost counting{FreeFlightCost(Eigen::Vector3d(1.0, 0.0, 0.0),
+                                             Eigen::Matrix3d::Identity())};
+  SolverConfig two = planner_config();
+  two.threads = 2;
+  using CountingRuntime = Runtime<FreeFlightModel, PolicyCountingCost, FreeFlightPlant>;
+  CountingRuntime::CostForMode cost_for_mode = [&](Mode, double, const FreeFlightState&) {
+    return counting;  // the copies share the counters
+  };
+  // The solver made on a real-time thread: its worker inherits SCHED_FIFO.
+  std::optional<Planner<FreeFlightModel, PolicyCountingCost>> planner;
+  bool made_realtime = false;
+  std::thread maker([&] {
+    RealtimeThread realtime(50);
+    made_realtime = realtime.active();
+    planner.emplace(model, counting, two);
+  });
+  maker.join();
+  if (!made_realtime) GTEST_SKIP() << "this process may not use SCHED_FIFO";
+  int realtime_workers = 0;
+  planner->solver().for_each_thread([&](int w) {
+    if (w > 0 && this_thread_is_realtime()) ++realtime_workers;  // w == 0: this thread
+  });
+  EXPECT_EQ(realtime_workers, 1);  // the hazard is real: threads inherit the policy
+  RuntimeConfig cfg;
+  cfg.duration = 0.3;
+  CountingRuntime runtime(*planner, plant, model.controller(), modes, cost_for_mode, cfg);
+  const RunSummary s = runtime.run_realtime();
+  EXPECT_EQ(s.scheduling, "controller SCHED_FIFO 50");
+  EXPECT_GT(s.plans, 0);
+  EXPECT_GT(counting.evaluated->load(), 0);
+  EXPECT_EQ(counting.on_realtime->load(), 0);
+  planner->solver().for_each_thread([&](int w) {
+    if (w > 0) {
+      EXPECT_FALSE(this_thread_is_realtime()) << "worker " << w;
+    }
+  });
+  EXPECT_FALSE(this_thread_is_realtime());  // and the caller's policy is as it was
+}
+
+TEST(Runtime, LeavingRealTimeSchedulingRestoresTheNormalPolicy) {
+  EXPECT_TRUE(leave_realtime_scheduling());  // not real-time: nothing to do
+  EXPECT_FALSE(this_thread_is_realtime());
+  std::thread t([] {
+    RealtimeThread realtime(10);
+    if (!realtime.active()) return;
+    EXPECT_TRUE(this_thread_is_realtime());
+    std::thread child([] { EXPECT_TRUE(this_thread_is_realtime()); });  // inherited
+    child.join();
+    EXPECT_TRUE(leave_realtime_scheduling());
+    EXPECT_FALSE(this_thread_is_realtime());
+  });
+  t.join();
 }
 
 /// FreeFlightCost that throws from its stage cost, or returns NaN, when asked to: a cost that

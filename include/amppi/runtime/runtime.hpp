@@ -373,8 +373,9 @@ class Runtime {
     if (wanted == Scheduling::automatic || wanted == Scheduling::realtime) {
       realtime.emplace(config_.realtime_priority);
     }
+    const bool controller_realtime = realtime && realtime->active();
     const bool lower_planner =
-        wanted == Scheduling::nice || (wanted == Scheduling::automatic && !realtime->active());
+        wanted == Scheduling::nice || (wanted == Scheduling::automatic && !controller_realtime);
     const int planner_nice = std::min(19, this_thread_nice() + config_.planner_nice);
     summary_.scheduling = describe_scheduling(realtime ? &*realtime : nullptr, lower_planner);
     const auto start = Clock::now();
@@ -384,7 +385,19 @@ class Runtime {
     std::exception_ptr planner_error;  // written by the planner thread, read after the join
     std::thread planner_thread([&] {
       try {
-        if (lower_planner) {
+        if (controller_realtime) {
+          // This thread was started by the real-time controller and inherited its policy; the
+          // solver's threads may have too (a solver made on a real-time thread). Below the
+          // controller they belong, sharing the CPU with other processes.
+          std::atomic<bool> all_left{true};
+          planner_.solver().for_each_thread([&](int) {
+            if (!leave_realtime_scheduling()) all_left = false;
+          });
+          if (!all_left) {
+            std::lock_guard lock(mutex_);
+            summary_.scheduling += " (not every planner thread could leave SCHED_FIFO)";
+          }
+        } else if (lower_planner) {
           std::atomic<bool> all_lowered{true};
           planner_.solver().for_each_thread([&](int) {
             if (!lower_this_thread_to_nice(planner_nice)) all_lowered = false;

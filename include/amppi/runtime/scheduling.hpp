@@ -22,10 +22,13 @@ namespace amppi::runtime {
 
 /// How Runtime::run_realtime orders its threads (RuntimeConfig::scheduling).
 enum class Scheduling {
-  /// SCHED_FIFO for the controller thread where the process may use it; otherwise the planner
-  /// thread and the solver's workers at RuntimeConfig::planner_nice.
+  /// SCHED_FIFO for the controller thread where the process may use it (the planner thread
+  /// and the solver's workers then under SCHED_OTHER, whatever they inherited); otherwise the
+  /// planner thread and the solver's workers at RuntimeConfig::planner_nice.
   automatic,
-  realtime,  ///< SCHED_FIFO for the controller only; nothing else if refused
+  /// SCHED_FIFO for the controller (the planner's threads under SCHED_OTHER); nothing else if
+  /// refused.
+  realtime,
   nice,      ///< the planner's threads at planner_nice, the controller as it is
   none,      ///< every thread as it is
 };
@@ -105,6 +108,41 @@ inline bool lower_this_thread_to_nice(int nice) {
   return setpriority(PRIO_PROCESS, scheduling_detail::this_thread_id(), nice) == 0;
 #else
   (void)nice;
+  return false;
+#endif
+}
+
+/// Puts the calling thread under the normal time-sharing policy (SCHED_OTHER, its nice value
+/// kept) if it runs under a real-time one (SCHED_FIFO, SCHED_RR). A thread inherits the policy
+/// of the thread that started it, so a thread started by a real-time thread is real-time too:
+/// Runtime::run_realtime's planner thread was, as a SCHED_FIFO controller started it, and then
+/// ran ahead of every other process until the kernel's real-time throttling
+/// (kernel.sched_rt_runtime_us, 95 % of each second by default) stopped it for the rest of each
+/// second: beside two busy loops, one plan in ~40 took 3x the median, once a second (load.py).
+/// True when the thread now runs under a policy that is not real-time.
+inline bool leave_realtime_scheduling() {
+#if defined(__linux__)
+  const pthread_t self = pthread_self();
+  int policy = 0;
+  sched_param param{};
+  if (pthread_getschedparam(self, &policy, &param) != 0) return false;
+  if (policy != SCHED_FIFO && policy != SCHED_RR) return true;
+  sched_param normal{};
+  normal.sched_priority = 0;
+  return pthread_setschedparam(self, SCHED_OTHER, &normal) == 0;
+#else
+  return true;
+#endif
+}
+
+/// Whether the calling thread runs under a real-time policy (Linux: SCHED_FIFO or SCHED_RR).
+[[nodiscard]] inline bool this_thread_is_realtime() {
+#if defined(__linux__)
+  int policy = 0;
+  sched_param param{};
+  if (pthread_getschedparam(pthread_self(), &policy, &param) != 0) return false;
+  return policy == SCHED_FIFO || policy == SCHED_RR;
+#else
   return false;
 #endif
 }
