@@ -542,7 +542,8 @@ class Solver {
       Input* u = worker.samples.data() + k * steps_;
       std::copy(cached, cached + steps_, u);
       // The held part is the mean's, whatever the cached sequence had there.
-      std::copy(mean_.begin(), mean_.begin() + static_cast<std::ptrdiff_t>(hold_steps_), u);
+      std::copy(worker.mean.begin(),
+                worker.mean.begin() + static_cast<std::ptrdiff_t>(worker.hold_steps), u);
       if (worker.reuse_cached_costs) worker.costs[k] = cache_costs_[k - worker.cache_begin];
     }
   }

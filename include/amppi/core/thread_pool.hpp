@@ -283,16 +283,21 @@ class ThreadPool {
     return (generation << kIndexBits) | static_cast<std::uint64_t>(index);
   }
 
-  void dispatch(const Job& job) {
-    const std::size_t chunks = (job.n + job.chunk - 1) / job.chunk;
+  /// Opens the next call over `chunks` chunks of `job`: checks the count, stores the job, calls
+  /// `before_publish(generation)` (the call's own counters, while no worker can see the call),
+  /// gives each worker its home range, publishes the generation and wakes the workers. Returns
+  /// the call's serial (the new value of generation_).
+  template <class BeforePublish>
+  std::uint64_t open_call(const Job& job, std::size_t chunks, BeforePublish&& before_publish) {
     if (chunks > kIndexMask) {
       throw std::length_error("amppi::ThreadPool: " + std::to_string(chunks) +
                               " chunks (at most 2^32 - 1 per call)");
     }
     job_ = job;
     const auto workers = static_cast<std::size_t>(workers_);
-    const std::uint64_t generation = (generation_.load(std::memory_order_relaxed) + 1) & kIndexMask;
-    undone_.store(static_cast<std::uint32_t>(chunks), std::memory_order_relaxed);
+    const std::uint64_t serial = generation_.load(std::memory_order_relaxed) + 1;
+    const std::uint64_t generation = serial & kIndexMask;
+    before_publish(generation);
     for (std::size_t w = 0; w < workers; ++w) {
       ranges_[w].end.store(ticket(generation, (w + 1) * chunks / workers),
                            std::memory_order_relaxed);
@@ -303,7 +308,15 @@ class ThreadPool {
       generation_.fetch_add(1, std::memory_order_release);
     }
     wake_.notify_all();
-    run(generation_.load(std::memory_order_relaxed), 0);
+    return serial;
+  }
+
+  void dispatch(const Job& job) {
+    const std::size_t chunks = (job.n + job.chunk - 1) / job.chunk;
+    const std::uint64_t serial = open_call(job, chunks, [&](std::uint64_t) {
+      undone_.store(static_cast<std::uint32_t>(chunks), std::memory_order_relaxed);
+    });
+    run(serial, 0);
     // Join: wait for the chunks others have started, never for a worker that has not started.
     // Briefly spinning, then blocked: a worker preempted inside its chunk (by the controller or
     // another process) can then run on this core instead of waiting behind that thread, which
@@ -394,49 +407,44 @@ class ThreadPool {
     }
   }
 
-  /// After an exception: the chunks nobody has claimed yet are dropped (counted as done).
-  void cancel(std::uint64_t generation) {
+  /// Claims every chunk of call `generation` that nobody has claimed yet, range by range,
+  /// calling on_claimed(first, last) for each range's [first, last) so taken.
+  template <class OnClaimed>
+  void claim_the_rest(std::uint64_t generation, OnClaimed&& on_claimed) {
     for (HomeRange& r : ranges_) {
       std::uint64_t next = r.next.load(std::memory_order_acquire);
       const std::uint64_t end = r.end.load(std::memory_order_relaxed);
       while ((next >> kIndexBits) == generation && next < end) {
         if (r.next.compare_exchange_weak(next, end, std::memory_order_acq_rel,
                                          std::memory_order_acquire)) {
-          undone_.fetch_sub(static_cast<std::uint32_t>(end - next), std::memory_order_acq_rel);
+          on_claimed(static_cast<std::size_t>(next & kIndexMask),
+                     static_cast<std::size_t>(end & kIndexMask));
           break;
         }
       }
     }
   }
 
+  /// After an exception: the chunks nobody has claimed yet are dropped (counted as done).
+  void cancel(std::uint64_t generation) {
+    claim_the_rest(generation, [&](std::size_t first, std::size_t last) {
+      undone_.fetch_sub(static_cast<std::uint32_t>(last - first), std::memory_order_acq_rel);
+    });
+  }
+
   void dispatch_backups(const Job& job) {
     const std::size_t chunks = job.n;
-    if (chunks > kIndexMask) {
-      throw std::length_error("amppi::ThreadPool: " + std::to_string(chunks) +
-                              " chunks (at most 2^32 - 1 per call)");
-    }
-    job_ = job;
+    const std::uint64_t serial = open_call(job, chunks, [&](std::uint64_t generation) {
 #if defined(__linux__)
-    clockid_t caller{};
-    caller_clock_.store(pthread_getcpuclockid(pthread_self(), &caller) == 0
-                            ? static_cast<std::int64_t>(caller)
-                            : kNoClock,
-                        std::memory_order_relaxed);
+      clockid_t caller{};
+      caller_clock_.store(pthread_getcpuclockid(pthread_self(), &caller) == 0
+                              ? static_cast<std::int64_t>(caller)
+                              : kNoClock,
+                          std::memory_order_relaxed);
 #endif
-    const auto workers = static_cast<std::size_t>(workers_);
-    const std::uint64_t serial = generation_.load(std::memory_order_relaxed) + 1;
+      preparing_.store(ticket(generation, 0), std::memory_order_relaxed);
+    });
     const std::uint64_t generation = serial & kIndexMask;
-    preparing_.store(ticket(generation, 0), std::memory_order_relaxed);
-    for (std::size_t w = 0; w < workers; ++w) {
-      ranges_[w].end.store(ticket(generation, (w + 1) * chunks / workers),
-                           std::memory_order_relaxed);
-      ranges_[w].next.store(ticket(generation, w * chunks / workers), std::memory_order_release);
-    }
-    {
-      std::lock_guard lock(mutex_);
-      generation_.fetch_add(1, std::memory_order_release);
-    }
-    wake_.notify_all();
     run_backups(serial, 0, job, job.backup.task, nullptr);
     // Every chunk is committed; wait for the commits being written (copies), then close the
     // call to backups that have not begun their prepare.
@@ -696,23 +704,14 @@ class ThreadPool {
 
   /// The chunks of call `serial` nobody has claimed are marked committed and published.
   void cancel_backups(std::uint64_t serial) {
-    const std::uint64_t generation = serial & kIndexMask;
-    for (HomeRange& r : ranges_) {
-      std::uint64_t next = r.next.load(std::memory_order_acquire);
-      const std::uint64_t end = r.end.load(std::memory_order_relaxed);
-      while ((next >> kIndexBits) == generation && next < end) {
-        if (r.next.compare_exchange_weak(next, end, std::memory_order_acq_rel,
-                                         std::memory_order_acquire)) {
-          for (std::uint64_t i = next; i < end; ++i) {
-            ChunkState& state = chunk_states_[static_cast<std::size_t>(i & kIndexMask)];
-            state.ran_ns.store(0, std::memory_order_relaxed);
-            state.committed.store(serial, std::memory_order_seq_cst);
-            state.published.store(serial, std::memory_order_release);
-          }
-          break;
-        }
+    claim_the_rest(serial & kIndexMask, [&](std::size_t first, std::size_t last) {
+      for (std::size_t c = first; c < last; ++c) {
+        ChunkState& state = chunk_states_[c];
+        state.ran_ns.store(0, std::memory_order_relaxed);
+        state.committed.store(serial, std::memory_order_seq_cst);
+        state.published.store(serial, std::memory_order_release);
       }
-    }
+    });
   }
 
   /// Counts a prepare of call `generation` in, unless the call is closed (or another call's).
