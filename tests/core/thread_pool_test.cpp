@@ -1,6 +1,6 @@
 // Tests of the solver's thread pool: every index once, every worker once, home ranges kept,
 // exceptions carried to the caller, no call waiting for a worker that is not running, and a
-// started chunk of a worker that stops run again by another (backups).
+// started chunk of a worker that stops run again by another (backups), the workers named.
 #include "amppi/core/thread_pool.hpp"
 
 #include <gtest/gtest.h>
@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <stdexcept>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -63,6 +64,22 @@ TEST(ThreadPool, ForEachWorkerRunsOnceOnEveryWorker) {
     }
   }
 }
+
+#if defined(__linux__)
+// Each worker thread carries its name, so `ps -L` and `top -H` tell them from the rest.
+TEST(ThreadPool, NamesItsWorkerThreads) {
+  ThreadPool pool(3);
+  std::vector<std::string> names(3);
+  pool.for_each_worker([&](int w) {
+    std::array<char, 16> name{};
+    ASSERT_EQ(pthread_getname_np(pthread_self(), name.data(), name.size()), 0);
+    names[static_cast<std::size_t>(w)] = name.data();
+  });
+  EXPECT_EQ(names[1], "amppi-worker-1");
+  EXPECT_EQ(names[2], "amppi-worker-2");
+  EXPECT_EQ(names[0].rfind("amppi-worker", 0), std::string::npos);  // the caller's own
+}
+#endif
 
 TEST(ThreadPool, ForEachWorkerRethrows) {
   ThreadPool pool(2);

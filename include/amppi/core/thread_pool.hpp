@@ -122,6 +122,9 @@ class ThreadPool {
       if (pthread_getcpuclockid(thread, &id) == 0) {
         clocks_[static_cast<std::size_t>(w)] = static_cast<std::int64_t>(id);
       }
+      // As `ps -L`, `top -H` and debuggers show it (15 characters at most).
+      const std::string name = ("amppi-worker-" + std::to_string(w)).substr(0, 15);
+      pthread_setname_np(thread, name.c_str());
     }
 #endif
   }

@@ -384,6 +384,7 @@ class Runtime {
     std::atomic<bool> planner_failed{false};
     std::exception_ptr planner_error;  // written by the planner thread, read after the join
     std::thread planner_thread([&] {
+      name_this_thread("amppi-planner");
       try {
         if (controller_realtime) {
           // This thread was started by the real-time controller and inherited its policy; the

@@ -135,6 +135,16 @@ inline bool leave_realtime_scheduling() {
 #endif
 }
 
+/// Names the calling thread as `ps -L`, `top -H` and debuggers show it (Linux: at most 15
+/// characters, a longer name is cut; elsewhere nothing).
+inline void name_this_thread(const std::string& name) {
+#if defined(__linux__)
+  pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
+#else
+  (void)name;
+#endif
+}
+
 /// Whether the calling thread runs under a real-time policy (Linux: SCHED_FIFO or SCHED_RR).
 [[nodiscard]] inline bool this_thread_is_realtime() {
 #if defined(__linux__)
