@@ -1,6 +1,7 @@
 // Scheduling priority of the runtime's threads: the controller ahead of the planner and the
 // solver's workers, by real-time scheduling where the process may use it, otherwise by a lower
-// priority (a higher nice value) for the planner's threads; and the mutex they share.
+// priority (a higher nice value) for the planner's threads; their names; and the mutex they
+// share.
 #pragma once
 
 #include <cerrno>
