@@ -6,8 +6,9 @@ For each load (`--loads`) the script starts the competing processes (busy loops 
 do :; done'`, at the nice value the load names, each killed after the run and bounded by
 `timeout` in any case), runs each experiment in real time and reads off its summary: plans
 released / superseded / late, controller periods overrun and skipped, the scheduling obtained,
-optimisation-time percentiles, the task's verdict, and the CPU time the experiment's process got
-(a process starved by the others shows it here). Then, per load, the pool's speed-up of 2
+optimisation-time percentiles, the task's verdict, the CPU time the experiment's process got
+(a process starved by the others shows it here) and, from its plans record, the slow plans (see
+slow_plans). Then, per load, the pool's speed-up of 2
 threads over 1 from `core_solver_bench` (BM_Pendulum at K = 1000 and 10000). Results: one row
 per run in `load.csv`, a Markdown table in `load.md`, each run's output in the out folder.
 
@@ -42,7 +43,33 @@ OPTIMIZATION = re.compile(r"^  optimization time: median ([\d.nan]+) s, 95% ([\d
 FIELDS = ["load", "experiment", "repeat", "passed", "exit_code", "released", "superseded", "late",
           "plans", "late_percent", "control_periods", "control_overruns", "overrun_percent",
           "control_skipped", "optimization_median_s", "optimization_p95_s", "optimization_max_s",
-          "cpu_seconds", "wall_seconds", "scheduling", "failed_criteria"]
+          "slow_plans", "slow_plan_interval_s", "cpu_seconds", "wall_seconds", "scheduling",
+          "failed_criteria"]
+SLOW_FACTOR = 2.0   # an optimisation this many times its neighbours' median is "slow"
+NEIGHBOURS = 10     # plans on each side that make the median
+
+
+def slow_plans(plans_csv):
+    """Optimisations that took SLOW_FACTOR times the median of their NEIGHBOURS plans on either
+    side, from the run's <log>_plans.csv: (count, median seconds between them, or None). Load
+    alone makes every optimisation slower; an isolated slow one is something else stopping the
+    planner, and a steady interval between them names a clock: the planner thread under the
+    controller's SCHED_FIFO, stopped by the kernel's real-time throttling, showed as one every
+    ~1.02 s."""
+    try:
+        with open(plans_csv, newline="") as f:
+            records = list(csv.DictReader(f))
+    except OSError:
+        return None, None
+    seconds = [float(r["optimization_seconds"]) for r in records]
+    starts = [float(r["start_time"]) for r in records]
+    slow = []
+    for i, t in enumerate(seconds):
+        around = sorted(seconds[max(0, i - NEIGHBOURS):i] + seconds[i + 1:i + 1 + NEIGHBOURS])
+        if around and t > SLOW_FACTOR * around[len(around) // 2]:
+            slow.append(starts[i])
+    gaps = sorted(b - a for a, b in zip(slow, slow[1:]))
+    return len(slow), (gaps[len(gaps) // 2] if gaps else None)
 
 
 class Load:
@@ -100,7 +127,20 @@ def run_experiment(exe, out_dir, name, extra):
         if line.lstrip().startswith("FAIL"):
             failed.append(line.strip())
     row["failed_criteria"] = " | ".join(failed)
+    count, interval = slow_plans(os.path.join(out_dir, name + "_plans.csv"))
+    if count is not None:
+        row["slow_plans"] = count
+        row["slow_plan_interval_s"] = "" if interval is None else f"{interval:.2f}"
     return row, " ".join(cmd) + "\n\n" + text
+
+
+def slow_text(row):
+    """The slow-plans cell: "3 (1.02 s)", "0", or "-" without a plans record."""
+    count = row.get("slow_plans", "")
+    if count == "":
+        return "-"
+    interval = row.get("slow_plan_interval_s", "")
+    return f"{count} ({interval} s)" if interval else f"{count}"
 
 
 def pool_speedup(bench, repetitions):
@@ -181,8 +221,9 @@ def main():
             w.writerow({k: row.get(k, "") for k in FIELDS})
     with open(os.path.join(args.out, "load.md"), "w") as f:
         f.write("| load | experiment | task | plans released / superseded / late | late % | "
-                "controller overruns | skipped | optimisation median / p95 / max [ms] | CPU / wall [s] |\n")
-        f.write("|---|---|---|---|---|---|---|---|---|\n")
+                "controller overruns | skipped | optimisation median / p95 / max [ms] | "
+                f"slow plans (> {SLOW_FACTOR}x neighbours; median interval) | CPU / wall [s] |\n")
+        f.write("|---|---|---|---|---|---|---|---|---|---|\n")
         for load in loads:
             for experiment in experiments:
                 for row in (x for x in rows if x["load"] == load and x["experiment"] == experiment):
@@ -194,7 +235,7 @@ def main():
                             f"{row.get('late', '-')} | {row.get('late_percent', '-')} | "
                             f"{row.get('control_overruns', '-')} of {row.get('control_periods', '-')} "
                             f"({row.get('overrun_percent', '-')} %) | {row.get('control_skipped', '-')} | "
-                            f"{ms} | {row['cpu_seconds']} / {row['wall_seconds']} |\n")
+                            f"{ms} | {slow_text(row)} | {row['cpu_seconds']} / {row['wall_seconds']} |\n")
         if pools:
             f.write("\n| load | K | 1 thread [us] | 2 threads [us] | speed-up |\n|---|---|---|---|---|\n")
             for load, by_k in pools.items():
