@@ -8,9 +8,9 @@ do :; done'`, at the nice value the load names, each killed after the run and bo
 released / superseded / late, controller periods overrun and skipped, the scheduling obtained,
 optimisation-time percentiles, the task's verdict, the CPU time the experiment's process got
 (a process starved by the others shows it here) and, from its plans record, the slow plans (see
-slow_plans). Then, per load, the pool's speed-up of 2
-threads over 1 from `core_solver_bench` (BM_Pendulum at K = 1000 and 10000). Results: one row
-per run in `load.csv`, a Markdown table in `load.md`, each run's output in the out folder.
+slow_plans). Then, per load, the pool's speed-up of 2 threads over 1 from `core_solver_bench`
+(BM_Pendulum at K = 1000 and 10000). Results: one row per run in `load.csv`, a Markdown table in
+`load.md`, each run's output in the out folder.
 
 Never a timed test: a benchmark, for a machine you know is otherwise quiet. Typical use:
 
