@@ -438,13 +438,6 @@ class ThreadPool {
   void dispatch_backups(const Job& job) {
     const std::size_t chunks = job.n;
     const std::uint64_t serial = open_call(job, chunks, [&](std::uint64_t generation) {
-#if defined(__linux__)
-      clockid_t caller{};
-      caller_clock_.store(pthread_getcpuclockid(pthread_self(), &caller) == 0
-                              ? static_cast<std::int64_t>(caller)
-                              : kNoClock,
-                          std::memory_order_relaxed);
-#endif
       preparing_.store(ticket(generation, 0), std::memory_order_relaxed);
     });
     const std::uint64_t generation = serial & kIndexMask;
@@ -585,10 +578,10 @@ class ThreadPool {
     caller_waiting_.store(false, std::memory_order_relaxed);
   }
 
-  /// CPU time of worker w's thread [ns]; -1 where it cannot be read.
+  /// CPU time of worker w's thread [ns]; -1 where it cannot be read. Never asked of the caller
+  /// (worker 0): only the caller runs backups, and its own chunks are done by then.
   std::int64_t cpu_time_ns(int w) const {
-    const std::int64_t clock = w == 0 ? caller_clock_.load(std::memory_order_relaxed)
-                                      : clocks_[static_cast<std::size_t>(w)];
+    const std::int64_t clock = clocks_[static_cast<std::size_t>(w)];
 #if defined(__linux__)
     timespec t{};
     if (clock != kNoClock && clock_gettime(static_cast<clockid_t>(clock), &t) == 0) {
@@ -672,7 +665,7 @@ class ThreadPool {
       cancel_backups(serial);
     }
     state.published.store(serial, std::memory_order_release);
-    if (worker != 0) notify_caller();
+    notify_caller();
   }
 
   /// Whether this run is the first of its chunk to finish in call `serial`.
@@ -817,13 +810,12 @@ class ThreadPool {
   std::size_t chunk_capacity_ = 0;
   std::atomic<std::uint64_t> preparing_{0};
   std::atomic<int> active_{0};
-  // The workers' CPU clocks (a clockid_t, or kNoClock: outside its range), the caller's of
-  // this call; the shortest probe of a runner's CPU time.
+  // The workers' CPU clocks (a clockid_t, or kNoClock: outside its range; worker 0's is
+  // never read); the shortest probe of a runner's CPU time.
   static constexpr std::int64_t kNoClock = std::numeric_limits<std::int64_t>::min();
   static constexpr std::int64_t kProbeMinNs = 500'000;
   static constexpr std::int64_t kSpinNs = 20'000;  // a backup call's pauses, as the join's
   std::vector<std::int64_t> clocks_;
-  std::atomic<std::int64_t> caller_clock_{kNoClock};
   std::mutex commit_mutex_;  // the caller's sleep in a backup call (wait_for_commit)
   std::condition_variable commit_wake_;
   std::atomic<bool> caller_waiting_{false};

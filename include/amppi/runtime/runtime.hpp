@@ -386,26 +386,21 @@ class Runtime {
     std::thread planner_thread([&] {
       name_this_thread("amppi-planner");
       try {
-        if (controller_realtime) {
-          // This thread was started by the real-time controller and inherited its policy; the
-          // solver's threads may have too (a solver made on a real-time thread). Below the
-          // controller they belong, sharing the CPU with other processes.
-          std::atomic<bool> all_left{true};
+        // Below a real-time controller, the planner's threads leave the policy this thread
+        // inherited from it (as did the solver's, if the solver was made on a real-time
+        // thread), sharing the CPU with other processes; without one, they lower themselves.
+        if (controller_realtime || lower_planner) {
+          std::atomic<bool> all_done{true};
           planner_.solver().for_each_thread([&](int) {
-            if (!leave_realtime_scheduling()) all_left = false;
+            const bool done = controller_realtime ? leave_realtime_scheduling()
+                                                  : lower_this_thread_to_nice(planner_nice);
+            if (!done) all_done = false;
           });
-          if (!all_left) {
+          if (!all_done) {
             std::lock_guard lock(mutex_);
-            summary_.scheduling += " (not every planner thread could leave SCHED_FIFO)";
-          }
-        } else if (lower_planner) {
-          std::atomic<bool> all_lowered{true};
-          planner_.solver().for_each_thread([&](int) {
-            if (!lower_this_thread_to_nice(planner_nice)) all_lowered = false;
-          });
-          if (!all_lowered) {
-            std::lock_guard lock(mutex_);
-            summary_.scheduling += " (not every thread could be lowered)";
+            summary_.scheduling += controller_realtime
+                                       ? " (not every planner thread could leave SCHED_FIFO)"
+                                       : " (not every thread could be lowered)";
           }
         }
         const double dt = planner_.dt();

@@ -113,6 +113,18 @@ inline bool lower_this_thread_to_nice(int nice) {
 #endif
 }
 
+/// Whether the calling thread runs under a real-time policy (Linux: SCHED_FIFO or SCHED_RR).
+[[nodiscard]] inline bool this_thread_is_realtime() {
+#if defined(__linux__)
+  int policy = 0;
+  sched_param param{};
+  if (pthread_getschedparam(pthread_self(), &policy, &param) != 0) return false;
+  return policy == SCHED_FIFO || policy == SCHED_RR;
+#else
+  return false;
+#endif
+}
+
 /// Puts the calling thread under the normal time-sharing policy (SCHED_OTHER, its nice value
 /// kept) if it runs under a real-time one (SCHED_FIFO, SCHED_RR). A thread inherits the policy
 /// of the thread that started it, so a thread started by a real-time thread is real-time too:
@@ -123,14 +135,10 @@ inline bool lower_this_thread_to_nice(int nice) {
 /// True when the thread now runs under a policy that is not real-time.
 inline bool leave_realtime_scheduling() {
 #if defined(__linux__)
-  const pthread_t self = pthread_self();
-  int policy = 0;
-  sched_param param{};
-  if (pthread_getschedparam(self, &policy, &param) != 0) return false;
-  if (policy != SCHED_FIFO && policy != SCHED_RR) return true;
+  if (!this_thread_is_realtime()) return true;
   sched_param normal{};
   normal.sched_priority = 0;
-  return pthread_setschedparam(self, SCHED_OTHER, &normal) == 0;
+  return pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal) == 0;
 #else
   return true;
 #endif
@@ -143,18 +151,6 @@ inline void name_this_thread(const std::string& name) {
   pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
 #else
   (void)name;
-#endif
-}
-
-/// Whether the calling thread runs under a real-time policy (Linux: SCHED_FIFO or SCHED_RR).
-[[nodiscard]] inline bool this_thread_is_realtime() {
-#if defined(__linux__)
-  int policy = 0;
-  sched_param param{};
-  if (pthread_getschedparam(pthread_self(), &policy, &param) != 0) return false;
-  return policy == SCHED_FIFO || policy == SCHED_RR;
-#else
-  return false;
 #endif
 }
 
