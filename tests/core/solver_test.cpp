@@ -89,9 +89,9 @@ TEST(Solver, SwingsUpAndHoldsPendulum) {
   EXPECT_LT(upright_since, 150) << "upright only from step " << upright_since;
 }
 
-std::vector<Input1> pendulum_inputs(int threads, std::uint64_t seed) {
+std::vector<Input1> pendulum_inputs(int threads, std::uint64_t seed, int rollouts = 300) {
   SolverConfig cfg = pendulum_config();
-  cfg.rollouts = 300;
+  cfg.rollouts = rollouts;
   cfg.iterations = 3;
   cfg.threads = threads;
   cfg.seed = seed;
@@ -114,6 +114,16 @@ TEST(Solver, IsBitIdenticalForAnyThreadCount) {
   const auto one = pendulum_inputs(1, 7);
   EXPECT_TRUE(bitwise_equal(one, pendulum_inputs(2, 7)));
   EXPECT_TRUE(bitwise_equal(one, pendulum_inputs(7, 7)));
+}
+
+// From K = 512 the weights and the weighted sums run block-wise on every thread, each worker's
+// share of the blocks split in parts that a free worker may take: thread counts that split the
+// blocks unevenly (3, 7), and more threads than a worker's share has parts.
+TEST(Solver, IsBitIdenticalForAnyThreadCountWithParallelBlockPasses) {
+  const auto one = pendulum_inputs(1, 7, 1000);
+  for (int threads : {2, 3, 7, 40}) {
+    EXPECT_TRUE(bitwise_equal(one, pendulum_inputs(threads, 7, 1000))) << threads << " threads";
+  }
 }
 
 TEST(Solver, DifferentSeedGivesDifferentSamples) {

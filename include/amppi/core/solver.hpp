@@ -4,14 +4,12 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <exception>
 #include <limits>
-#include <memory>
 #include <numeric>
 #include <span>
 #include <sstream>
@@ -155,7 +153,6 @@ class Solver {
     constexpr auto lanes = static_cast<std::size_t>(batch_lanes);
     block_size_ = (block_size_ + lanes - 1) / lanes * lanes;
     block_owner_.assign(block_count(), 0);
-    block_claimed_ = std::make_unique<BlockClaim[]>(block_count());
     partial_.assign(block_count() * steps_, default_input_);
     block_sums_.assign(block_count(), BlockSums{});
     rollout_states_.reserve(steps_ + 1);
@@ -697,12 +694,20 @@ class Solver {
     return held.saved;
   }
 
-  /// Calls fn(b) for every summation block: first on the worker that drew it (its samples are
-  /// still in that core's cache), and a block whose worker is busy or descheduled is taken by
-  /// whoever is free (each worker, done with its own blocks, takes the unclaimed rest from the
-  /// back), so no phase waits for one particular thread. All run on the caller when K is too
-  /// small for a fork to pay. fn(b) writes only block b's results, so the outcome never depends
-  /// on the thread count or on who ran a block.
+  /// Calls fn(b) for every summation block, split as the rollouts were: each worker first
+  /// takes the blocks of its home range in the rollout call (ThreadPool::home_begin), which it
+  /// drew unless another worker took them over, so their samples are still in that core's cache.
+  /// Each worker's share is kBlockParts chunks of the pool's, so that a worker that is busy or
+  /// descheduled has its chunks not yet begun taken by whoever is free, and no phase waits for
+  /// more than a chunk already begun. All run on the caller when K is too small for a fork to
+  /// pay. fn(b) writes only block b's results, so the outcome never depends on the thread count
+  /// or on who ran a block.
+  ///
+  /// The chunks are claimed from the pool's per-worker ranges (a cache line each, written by one
+  /// worker). An earlier version claimed every block through an atomic flag that the caller
+  /// reset before each pass; on this project's 2-core VM, where a cache line takes ~0.25 us to
+  /// move between the cores, a pass over the weights at K = 1000 then took 7.5-8.4 us on two
+  /// threads against 5.7 us on one (CHANGELOG, 0.x: the update's own figures).
   template <class F>
   void for_each_block(F&& fn) {
     const std::size_t blocks = block_count();
@@ -710,22 +715,16 @@ class Solver {
       for (std::size_t b = 0; b < blocks; ++b) fn(b);
       return;
     }
-    for (std::size_t b = 0; b < blocks; ++b) {
-      block_claimed_[b].taken.store(false, std::memory_order_relaxed);
-    }
-    const auto claim = [&](std::size_t b) {
-      std::atomic<bool>& taken = block_claimed_[b].taken;
-      return !taken.load(std::memory_order_relaxed) &&
-             !taken.exchange(true, std::memory_order_acq_rel);
-    };
-    // One chunk per worker: chunk c is "the blocks worker c drew", run by c unless it is late.
-    pool_.parallel_for(static_cast<std::size_t>(pool_.size()), 1,
-                       [&](int, std::size_t owner, std::size_t) {
-                         for (std::size_t b = 0; b < blocks; ++b) {
-                           if (block_owner_[b] == static_cast<int>(owner) && claim(b)) fn(b);
-                         }
-                         for (std::size_t b = blocks; b-- > 0;) {
-                           if (claim(b)) fn(b);
+    const int workers = pool_.size();
+    pool_.parallel_for(static_cast<std::size_t>(workers) * kBlockParts, 1,
+                       [&](int, std::size_t chunk, std::size_t) {
+                         const int home = static_cast<int>(chunk / kBlockParts);
+                         const std::size_t part = chunk % kBlockParts;
+                         const std::size_t first = pool_.home_begin(home, blocks);
+                         const std::size_t count = pool_.home_begin(home + 1, blocks) - first;
+                         const std::size_t end = first + (part + 1) * count / kBlockParts;
+                         for (std::size_t b = first + part * count / kBlockParts; b < end; ++b) {
+                           fn(b);
                          }
                        });
   }
@@ -1029,17 +1028,13 @@ class Solver {
   std::vector<std::size_t> order_;
   std::size_t block_size_ = 1;     // rollouts per block (chunk, cost summary, weighted sum)
   std::vector<int> block_owner_;   // worker that drew each block in this iteration
-  // for_each_block's claims, one cache line each, so that two workers claiming blocks do not
-  // share a line.
-  struct alignas(64) BlockClaim {
-    std::atomic<bool> taken{false};
-  };
-  std::unique_ptr<BlockClaim[]> block_claimed_;
   std::vector<Input> partial_;     // blocks x N: each block's weighted input sums
   std::vector<BlockSums> block_sums_;
   double cost_lo_ = 0.0, cost_half_range_ = 0.0, weight_total_ = 1.0;
   // Below this K the block passes run on the caller: forking costs more than it saves.
   static constexpr std::size_t kParallelBlocksMin = 512;
+  // for_each_block's chunks per worker: a late worker leaves at most this many to the others.
+  static constexpr std::size_t kBlockParts = 4;
   [[nodiscard]] std::size_t block_end(std::size_t b) const {
     return std::min(rollouts_, (b + 1) * block_size_);
   }

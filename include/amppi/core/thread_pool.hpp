@@ -145,6 +145,14 @@ class ThreadPool {
   /// Number of workers, the calling thread included.
   [[nodiscard]] int size() const noexcept { return workers_; }
 
+  /// The first chunk of worker w's home range in a call over `chunks` chunks (w in [0, size()];
+  /// home_begin(size(), chunks) == chunks): worker w's range is [home_begin(w), home_begin(w +
+  /// 1)), the same in every call over that many chunks. A caller that splits later work the same
+  /// way gives each worker the data it wrote before (see the scheduling note above).
+  [[nodiscard]] std::size_t home_begin(int w, std::size_t chunks) const noexcept {
+    return static_cast<std::size_t>(w) * chunks / static_cast<std::size_t>(workers_);
+  }
+
   /// Runs fn(worker, begin, end) over [0, n) in chunks of `chunk` indices (the last may be
   /// shorter). Exceptions thrown by fn are rethrown here (the first one) after the chunks already
   /// started have finished; chunks not started by then are not run. Throws std::length_error for
@@ -302,9 +310,11 @@ class ThreadPool {
     const std::uint64_t generation = serial & kIndexMask;
     before_publish(generation);
     for (std::size_t w = 0; w < workers; ++w) {
-      ranges_[w].end.store(ticket(generation, (w + 1) * chunks / workers),
+      const int worker = static_cast<int>(w);
+      ranges_[w].end.store(ticket(generation, home_begin(worker + 1, chunks)),
                            std::memory_order_relaxed);
-      ranges_[w].next.store(ticket(generation, w * chunks / workers), std::memory_order_release);
+      ranges_[w].next.store(ticket(generation, home_begin(worker, chunks)),
+                            std::memory_order_release);
     }
     {
       std::lock_guard lock(mutex_);
