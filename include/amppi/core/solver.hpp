@@ -155,6 +155,7 @@ class Solver {
     block_owner_.assign(block_count(), 0);
     partial_.assign(block_count() * steps_, default_input_);
     block_sums_.assign(block_count(), BlockSums{});
+    block_weights_.assign(block_count(), {0.0, 0.0});
     rollout_states_.reserve(steps_ + 1);
     stats_.reserve(static_cast<std::size_t>(config_.iterations));
 
@@ -368,9 +369,9 @@ class Solver {
   };
   using HeldStepsSlot = std::conditional_t<has_snapshot, HeldSteps, NoHeldSteps>;
 
-  // Per block: finite costs' min, max, sum and count; sum and sum of squares of the weights.
+  // Per block: finite costs' min, max, sum and count (the weights' sums: block_weights_).
   struct BlockSums {
-    double lo = 0.0, hi = 0.0, cost = 0.0, weight = 0.0, weight_squared = 0.0;
+    double lo = 0.0, hi = 0.0, cost = 0.0;
     int finite = 0;
   };
 
@@ -392,6 +393,7 @@ class Solver {
           mean(solver.steps_, solver.default_input_),
           weighted_mean(solver.config_.control_cost_lambda > 0.0 ? solver.steps_ : 0),
           samples(solver.rollouts_ * solver.steps_, solver.default_input_),
+          block_sum(solver.steps_, Input::Zero()),
           costs(solver.rollouts_, 0.0),
           control_terms(solver.config_.control_cost_lambda > 0.0 ? solver.rollouts_ : 0, 0.0) {
       if (solver.config_.record_rollouts) {
@@ -418,6 +420,9 @@ class Solver {
     // Its rollouts' results, indexed as the solver's: K x N inputs, K costs and control terms,
     // K x (N + 1) states (record_rollouts), the sums of the block it ran last.
     std::vector<Input> samples;
+    // update_mean's weighted sum of one block, made here and then copied to the solver's
+    // partial_ in one go (see update_mean).
+    std::vector<Input> block_sum;
     std::vector<double> costs;
     std::vector<double> control_terms;
     std::vector<State> states;
@@ -694,14 +699,14 @@ class Solver {
     return held.saved;
   }
 
-  /// Calls fn(b) for every summation block, split as the rollouts were: each worker first
+  /// Calls fn(worker, b) for every summation block, split as the rollouts were: each worker first
   /// takes the blocks of its home range in the rollout call (ThreadPool::home_begin), which it
   /// drew unless another worker took them over, so their samples are still in that core's cache.
   /// Each worker's share is kBlockParts chunks of the pool's, so that a worker that is busy or
   /// descheduled has its chunks not yet begun taken by whoever is free, and no phase waits for
   /// more than a chunk already begun. All run on the caller when K is too small for a fork to
-  /// pay. fn(b) writes only block b's results, so the outcome never depends on the thread count
-  /// or on who ran a block.
+  /// pay. fn writes only block b's results (and worker's own scratch), so the outcome never
+  /// depends on the thread count or on who ran a block.
   ///
   /// The chunks are claimed from the pool's per-worker ranges (a cache line each, written by one
   /// worker). An earlier version claimed every block through an atomic flag that the caller
@@ -712,19 +717,19 @@ class Solver {
   void for_each_block(F&& fn) {
     const std::size_t blocks = block_count();
     if (rollouts_ < kParallelBlocksMin || pool_.size() == 1) {
-      for (std::size_t b = 0; b < blocks; ++b) fn(b);
+      for (std::size_t b = 0; b < blocks; ++b) fn(0, b);
       return;
     }
     const int workers = pool_.size();
     pool_.parallel_for(static_cast<std::size_t>(workers) * kBlockParts, 1,
-                       [&](int, std::size_t chunk, std::size_t) {
+                       [&](int worker, std::size_t chunk, std::size_t) {
                          const int home = static_cast<int>(chunk / kBlockParts);
                          const std::size_t part = chunk % kBlockParts;
                          const std::size_t first = pool_.home_begin(home, blocks);
                          const std::size_t count = pool_.home_begin(home + 1, blocks) - first;
                          const std::size_t end = first + (part + 1) * count / kBlockParts;
                          for (std::size_t b = first + part * count / kBlockParts; b < end; ++b) {
-                           fn(b);
+                           fn(worker, b);
                          }
                        });
   }
@@ -884,7 +889,7 @@ class Solver {
   /// and the best rollout (e = 0) still gets weight 1.
   double assign_weights(double beta) {
     const double lo = cost_lo_, half_range = cost_half_range_;
-    for_each_block([&](std::size_t b) {
+    for_each_block([&](int, std::size_t b) {
       double total = 0.0, squares = 0.0;
       for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
         const double j = costs_[k];
@@ -894,13 +899,12 @@ class Solver {
         total += w;
         squares += w * w;
       }
-      block_sums_[b].weight = total;
-      block_sums_[b].weight_squared = squares;
+      block_weights_[b] = {total, squares};
     });
     double total = 0.0, squares = 0.0;
-    for (const BlockSums& sums : block_sums_) {
-      total += sums.weight;
-      squares += sums.weight_squared;
+    for (const auto& [weight, weight_squared] : block_weights_) {
+      total += weight;
+      squares += weight_squared;
     }
     weight_total_ = total;
     return total * total / squares;
@@ -934,8 +938,11 @@ class Solver {
     const std::size_t first = hold_steps_;
     const std::size_t blocks = block_count();
     const double total = weight_total_;
-    for_each_block([&](std::size_t b) {
-      Input* sum = partial_.data() + b * steps_;
+    for_each_block([&](int worker, std::size_t b) {
+      // Summed in the worker's own storage, then copied out: summing in partial_ itself, whose
+      // lines the caller read at the last update, made every one of them wait for the other
+      // core to give it up, store after store (see for_each_block).
+      Input* sum = workers_[static_cast<std::size_t>(worker)].block_sum.data();
       for (std::size_t i = first; i < steps_; ++i) sum[i] = Input::Zero();
       for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
         const double weight = weights_[k] /= total;  // normalised here, where it is read
@@ -943,6 +950,7 @@ class Solver {
         const Input* u = sample_row(k);
         for (std::size_t i = first; i < steps_; ++i) sum[i] += weight * u[i];
       }
+      std::copy(sum + first, sum + steps_, partial_.data() + b * steps_ + first);
     });
     // At most ~64 blocks: cheaper on the caller than a fork.
     for (std::size_t i = first; i < steps_; ++i) {
@@ -1030,6 +1038,9 @@ class Solver {
   std::vector<int> block_owner_;   // worker that drew each block in this iteration
   std::vector<Input> partial_;     // blocks x N: each block's weighted input sums
   std::vector<BlockSums> block_sums_;
+  // Each block's weight total and sum of squared weights (assign_weights): apart from
+  // block_sums_, so that a worker's blocks write a few shared cache lines, not one each.
+  std::vector<std::array<double, 2>> block_weights_;
   double cost_lo_ = 0.0, cost_half_range_ = 0.0, weight_total_ = 1.0;
   // Below this K the block passes run on the caller: forking costs more than it saves.
   static constexpr std::size_t kParallelBlocksMin = 512;
