@@ -8,6 +8,8 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -284,64 +286,79 @@ TEST(ThreadPool, RethrowsABackupTasksException) {
   for (std::size_t c = 0; c < 64; ++c) EXPECT_EQ(shared.commits[c].load(), 1) << c;
 }
 
-// Worker 1 stops inside the first chunk it starts (as if descheduled) until the call has
-// returned: the caller must run that chunk again as a backup and commit it, and the stopped
-// run, let go, must see that it was superseded and have its result dropped. Without backups
-// the call would wait for worker 1, which waits for the call: the 60 s way out then fails it.
+// The last worker stops inside the first chunk it starts until the call has returned, blocked
+// (as a descheduled thread: it gets no CPU time, which is how the pool tells one from a slow
+// run): the caller must run that chunk again as a backup and commit it, and the stopped run,
+// let go, must see that it was superseded and have its result dropped. Without backups the call
+// would wait for the stopped worker, which waits for the call: the 60 s way out then fails it.
+// With 3 workers the other one keeps going meanwhile. (A stopper that spun on sched_yield
+// instead got CPU time or not depending on where the kernel placed the threads.)
 TEST(ThreadPool, ABackupFinishesTheChunkOfAWorkerThatStopped) {
+  constexpr std::size_t chunks = 8;
+  struct Shared {
+    std::atomic<int> stopped_chunk{-1};  // -1 until the stopper stops in a chunk
+    std::atomic<bool> returned{false};   // set once the call has returned, under `release`
+    std::mutex release;
+    std::condition_variable released;
+    std::atomic<bool> saw_superseded{false};
+    std::atomic<bool> gave_up{false};
+    std::vector<int> committed_by = std::vector<int>(chunks, -1);
+    std::vector<std::atomic<int>> commits = std::vector<std::atomic<int>>(chunks);
+  };
   struct Stopping {
-    std::atomic<int>* stopped_chunk;  // -1 until worker 1 stops in a chunk
-    std::atomic<bool>* returned;      // set once the call has returned
-    std::atomic<bool>* saw_superseded;
-    std::atomic<bool>* gave_up;
-    std::vector<int>* committed_by;
-    std::vector<std::atomic<int>>* commits;
+    int stopper;  // the worker that stops
+    Shared* shared;
     void prepare(int, std::size_t) const {}
     void run(int w, std::size_t c, const ChunkRun& run) const {
-      if (w == 0 && !run.backup()) {
-        // The caller's own chunks wait until worker 1 holds one (or is clearly not coming).
+      if (w != stopper && !run.backup()) {
+        // The other workers' chunks wait until the stopper holds one (or is clearly not
+        // coming), so that they cannot take all the chunks before it starts.
         const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-        while (stopped_chunk->load() < 0 && std::chrono::steady_clock::now() < until) {
+        while (shared->stopped_chunk.load() < 0 && std::chrono::steady_clock::now() < until) {
           std::this_thread::yield();
         }
         return;
       }
       int none = -1;
-      if (w == 1 && stopped_chunk->compare_exchange_strong(none, static_cast<int>(c))) {
-        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-        while (!returned->load() && std::chrono::steady_clock::now() < until) {
-          std::this_thread::yield();
+      if (w == stopper &&
+          shared->stopped_chunk.compare_exchange_strong(none, static_cast<int>(c))) {
+        std::unique_lock lock(shared->release);
+        if (!shared->released.wait_for(lock, std::chrono::seconds(60),
+                                       [&] { return shared->returned.load(); })) {
+          shared->gave_up.store(true);
         }
-        if (!returned->load()) gave_up->store(true);
-        saw_superseded->store(run.superseded());
+        shared->saw_superseded.store(run.superseded());
       }
     }
     void commit(int w, std::size_t c) const {
-      (*commits)[c]++;
-      (*committed_by)[c] = w;
+      shared->commits[c]++;
+      shared->committed_by[c] = w;
     }
   };
-  ThreadPool pool(2);
-  constexpr std::size_t chunks = 8;
-  std::atomic<int> stopped_chunk{-1};
-  std::atomic<bool> returned{false}, saw_superseded{false}, gave_up{false};
-  std::vector<int> committed_by(chunks, -1);
-  std::vector<std::atomic<int>> commits(chunks);
-  pool.parallel_for_with_backups(
-      chunks, Stopping{&stopped_chunk, &returned, &saw_superseded, &gave_up, &committed_by,
-                       &commits});
-  returned.store(true);
-  pool.wait_idle();
-  EXPECT_FALSE(gave_up.load()) << "the call waited for the stopped worker";
-  if (stopped_chunk.load() < 0) GTEST_SKIP() << "worker 1 did not start a chunk within 10 s";
-  const auto stopped = static_cast<std::size_t>(stopped_chunk.load());
-  EXPECT_EQ(committed_by[stopped], 0) << "the stopped chunk was not committed by the backup";
-  EXPECT_TRUE(saw_superseded.load());
-  for (std::size_t c = 0; c < chunks; ++c) EXPECT_EQ(commits[c].load(), 1) << c;
-  // The pool goes on as before, worker 1 included.
-  CountingTask::Shared shared(1000, 2);
-  pool.parallel_for_with_backups(1000, CountingTask{&shared});
-  for (std::size_t c = 0; c < 1000; ++c) EXPECT_EQ(shared.commits[c].load(), 1) << c;
+  for (int workers : {2, 3}) {
+    SCOPED_TRACE(std::to_string(workers) + " workers");
+    ThreadPool pool(workers);
+    Shared shared;
+    pool.parallel_for_with_backups(chunks, Stopping{workers - 1, &shared});
+    {
+      std::lock_guard lock(shared.release);
+      shared.returned.store(true);
+    }
+    shared.released.notify_all();
+    pool.wait_idle();
+    EXPECT_FALSE(shared.gave_up.load()) << "the call waited for the stopped worker";
+    if (shared.stopped_chunk.load() < 0) {
+      GTEST_SKIP() << "the worker did not start a chunk within 10 s";
+    }
+    const auto stopped = static_cast<std::size_t>(shared.stopped_chunk.load());
+    EXPECT_EQ(shared.committed_by[stopped], 0) << "the stopped chunk was not backed up";
+    EXPECT_TRUE(shared.saw_superseded.load());
+    for (std::size_t c = 0; c < chunks; ++c) EXPECT_EQ(shared.commits[c].load(), 1) << c;
+    // The pool goes on as before, the stopped worker included.
+    CountingTask::Shared counting(1000, workers);
+    pool.parallel_for_with_backups(1000, CountingTask{&counting});
+    for (std::size_t c = 0; c < 1000; ++c) EXPECT_EQ(counting.commits[c].load(), 1) << c;
+  }
 }
 
 TEST(ThreadPool, RejectsZeroWorkers) { EXPECT_THROW(ThreadPool(0), std::invalid_argument); }
