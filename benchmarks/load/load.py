@@ -9,7 +9,9 @@ released / superseded / late, controller periods overrun and skipped, the schedu
 optimisation-time percentiles, the task's verdict, the CPU time the experiment's process got
 (a process starved by the others shows it here) and, from its plans record, the slow plans (see
 slow_plans). Then, per load, the pool's speed-up of 2 threads over 1 from `core_solver_bench`
-(BM_Pendulum at K = 1000 and 10000). Results: one row per run in `load.csv`, a Markdown table in
+(BM_Pendulum at K = 1000 and 10000); with no load, also each CPU's speed, pinned, just before
+and after (on a shared virtual machine the CPUs can differ for minutes, which bounds what two
+threads can gain; see benchmarks/cpu_speeds.py). Results: one row per run in `load.csv`, a Markdown table in
 `load.md`, each run's output in the out folder.
 
 Never a timed test: a benchmark, for a machine you know is otherwise quiet. Typical use:
@@ -26,6 +28,9 @@ import signal
 import subprocess
 import sys
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from cpu_speeds import run_pinned  # noqa: E402  (benchmarks/cpu_speeds.py)
 
 # Competing loads: name -> list of nice values, one busy loop each.
 LOADS = {
@@ -158,6 +163,24 @@ def pool_speedup(bench, repetitions):
     return {k: (v.get(1), v.get(2)) for k, v in sorted(times.items())}
 
 
+def cpu_speeds(bench, ks, min_time=0.3):
+    """BM_Pendulum on 1 thread pinned to each CPU in turn (cpu_speeds.py's run_pinned):
+    {K: {cpu: time [us]}}. On a shared virtual machine one CPU can run a fifth or a third slower
+    than the other for minutes; the pool's figure is then bounded by the two CPUs' speeds added,
+    and an unpinned 1-thread figure depends on which CPU the run landed on."""
+    cpus = sorted(os.sched_getaffinity(0))
+    return {k: {cpu: run_pinned(bench, f"BM_Pendulum/K:{k}/threads:1/real_time$", cpu, min_time)[0]
+                for cpu in cpus}
+            for k in ks}
+
+
+def pool_ceiling(t2, per_cpu):
+    """From one K's pinned times: (t1 on the fastest CPU, the best speed-up the CPUs allow over
+    it (their rates added), 2 threads' speed-up over it)."""
+    fastest = min(per_cpu.values())
+    return fastest, sum(fastest / t for t in per_cpu.values()), fastest / t2
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build", default="build/release", help="the build folder (default build/release)")
@@ -187,7 +210,7 @@ def main():
             sys.exit(f"load.py: {path} is not built (cmake --build {args.build})")
     extra = [a for kv in args.set for a in ("--set", kv)]
     os.makedirs(args.out, exist_ok=True)
-    rows, pools = [], {}
+    rows, pools, speeds = [], {}, {}
     for load in loads:
         for experiment in experiments:
             for r in range(args.repeat):
@@ -207,13 +230,28 @@ def main():
                       f"{row['wall_seconds']} s  [{row.get('scheduling', '?')}]", flush=True)
         if not args.no_pool:
             busy = Load(LOADS[load], bound=900, same_session=args.same_session)
+            # With nothing else running, each CPU's speed just before and just after, so that
+            # the table says whether the CPUs were even while the pool ran (beside a load the
+            # load's share bounds the pool, not the CPUs' speeds).
+            quiet = not LOADS[load]
             try:
+                before = cpu_speeds(bench, (1000, 10000)) if quiet else None
                 pools[load] = pool_speedup(bench, args.pool_repetitions)
+                after = cpu_speeds(bench, (1000, 10000)) if quiet else None
             finally:
                 busy.stop()
+            if quiet:
+                speeds[load] = {k: {c: (before[k][c] + after[k][c]) / 2 for c in before[k]}
+                                for k in before}
             for k, (t1, t2) in pools[load].items():
-                print(f"{load:14s} pool K={k}: 1 thread {t1:.0f} us, 2 threads {t2:.0f} us, "
-                      f"speed-up {t1 / t2:.2f}x", flush=True)
+                line = (f"{load:14s} pool K={k}: 1 thread {t1:.0f} us, 2 threads {t2:.0f} us, "
+                        f"speed-up {t1 / t2:.2f}x")
+                if quiet:
+                    fastest, ceiling, over_fastest = pool_ceiling(t2, speeds[load][k])
+                    cpus = ", ".join(f"CPU {c} {t:.0f}" for c, t in speeds[load][k].items())
+                    line += (f"; pinned 1 thread {cpus} us: {over_fastest:.2f}x the fastest CPU, "
+                             f"which the CPUs bound at {ceiling:.2f}x")
+                print(line, flush=True)
     with open(os.path.join(args.out, "load.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)
         w.writeheader()
@@ -237,10 +275,18 @@ def main():
                             f"({row.get('overrun_percent', '-')} %) | {row.get('control_skipped', '-')} | "
                             f"{ms} | {slow_text(row)} | {row['cpu_seconds']} / {row['wall_seconds']} |\n")
         if pools:
-            f.write("\n| load | K | 1 thread [us] | 2 threads [us] | speed-up |\n|---|---|---|---|---|\n")
+            f.write("\n| load | K | 1 thread [us] | 2 threads [us] | speed-up | "
+                    "1 thread pinned per CPU [us] | 2 threads over the fastest CPU | "
+                    "the CPUs' bound (rates added) |\n|---|---|---|---|---|---|---|---|\n")
             for load, by_k in pools.items():
                 for k, (t1, t2) in by_k.items():
-                    f.write(f"| {load} | {k} | {t1:.0f} | {t2:.0f} | {t1 / t2:.2f}x |\n")
+                    cpus, over_fastest, ceiling = "-", "-", "-"
+                    if load in speeds:
+                        _, bound, over = pool_ceiling(t2, speeds[load][k])
+                        cpus = " / ".join(f"{t:.0f}" for t in speeds[load][k].values())
+                        over_fastest, ceiling = f"{over:.2f}x", f"{bound:.2f}x"
+                    f.write(f"| {load} | {k} | {t1:.0f} | {t2:.0f} | {t1 / t2:.2f}x | {cpus} | "
+                            f"{over_fastest} | {ceiling} |\n")
         if rows:
             f.write(f"\nScheduling obtained: {rows[0].get('scheduling', '?')}\n")
     print(f"wrote {os.path.join(args.out, 'load.md')} and load.csv")
