@@ -712,7 +712,8 @@ class Solver {
   /// worker). An earlier version claimed every block through an atomic flag that the caller
   /// reset before each pass; on this project's 2-core VM, where a cache line takes ~0.25 us to
   /// move between the cores, a pass over the weights at K = 1000 then took 7.5-8.4 us on two
-  /// threads against 5.7 us on one (CHANGELOG, 0.x: the update's own figures).
+  /// threads against 5.7 us on one, and BM_Pendulum's whole update at K = 1000 on two threads
+  /// 302 us against 296.5 us split this way (medians, four interleaved rounds).
   template <class F>
   void for_each_block(F&& fn) {
     const std::size_t blocks = block_count();
