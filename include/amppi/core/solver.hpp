@@ -940,9 +940,10 @@ class Solver {
     const std::size_t blocks = block_count();
     const double total = weight_total_;
     for_each_block([&](int worker, std::size_t b) {
-      // Summed in the worker's own storage, then copied out: summing in partial_ itself, whose
-      // lines the caller read at the last update, made every one of them wait for the other
-      // core to give it up, store after store (see for_each_block).
+      // Summed in the worker's own storage, then copied out once: partial_'s lines were read by
+      // the caller at the last update, and summing there made the block's first store to each
+      // wait for the other core to give it up (see for_each_block; about 1 us of the update at
+      // K = 1000 on two threads).
       Input* sum = workers_[static_cast<std::size_t>(worker)].block_sum.data();
       for (std::size_t i = first; i < steps_; ++i) sum[i] = Input::Zero();
       for (std::size_t k = b * block_size_; k < block_end(b); ++k) {
