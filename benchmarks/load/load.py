@@ -11,8 +11,8 @@ optimisation-time percentiles, the task's verdict, the CPU time the experiment's
 slow_plans). Then, per load, the pool's speed-up of 2 threads over 1 from `core_solver_bench`
 (BM_Pendulum at K = 1000 and 10000); with no load, also each CPU's speed, pinned, just before
 and after (on a shared virtual machine the CPUs can differ for minutes, which bounds what two
-threads can gain; see benchmarks/cpu_speeds.py). Results: one row per run in `load.csv`, a Markdown table in
-`load.md`, each run's output in the out folder.
+threads can gain; see benchmarks/cpu_speeds.py). Results: one row per run in `load.csv`, a
+Markdown table in `load.md`, each run's output in the out folder.
 
 Never a timed test: a benchmark, for a machine you know is otherwise quiet. Typical use:
 
