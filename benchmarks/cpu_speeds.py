@@ -37,6 +37,13 @@ def run_pinned(binary, bench_filter, cpu, min_time):
     return runs[0]["real_time"], runs[0]["time_unit"]
 
 
+def speedup_bound(times):
+    """The best speed-up over the fastest CPU alone that all the CPUs allow together, from each
+    CPU's time for the same work ({cpu: time}): their rates add."""
+    fastest = min(times.values())
+    return sum(fastest / t for t in times.values())
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--build", default="build/release", help="the build folder")
@@ -69,8 +76,7 @@ def main():
     spread = slowest / fastest - 1.0
     print(f"spread: {100 * spread:.0f} %")
     if len(cpus) > 1:
-        # Rates add: the best the pool can do with every CPU, relative to one fastest CPU.
-        best = sum(fastest / m for m in medians.values())
+        best = speedup_bound(medians)
         print(f"best possible speed-up over the fastest CPU alone with {len(cpus)} threads: "
               f"{best:.2f}x")
     if spread > 0.10:

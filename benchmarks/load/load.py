@@ -30,7 +30,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from cpu_speeds import run_pinned  # noqa: E402  (benchmarks/cpu_speeds.py)
+from cpu_speeds import run_pinned, speedup_bound  # noqa: E402  (benchmarks/cpu_speeds.py)
 
 # Competing loads: name -> list of nice values, one busy loop each.
 LOADS = {
@@ -175,10 +175,10 @@ def cpu_speeds(bench, ks, min_time=0.3):
 
 
 def pool_ceiling(t2, per_cpu):
-    """From one K's pinned times: (t1 on the fastest CPU, the best speed-up the CPUs allow over
-    it (their rates added), 2 threads' speed-up over it)."""
-    fastest = min(per_cpu.values())
-    return fastest, sum(fastest / t for t in per_cpu.values()), fastest / t2
+    """From one K's pinned times and the 2-thread time t2: (each CPU's time as text, 2 threads'
+    speed-up over the fastest CPU, the best speed-up the CPUs allow over it)."""
+    cpus = " / ".join(f"{t:.0f}" for t in per_cpu.values())
+    return cpus, min(per_cpu.values()) / t2, speedup_bound(per_cpu)
 
 
 def main():
@@ -247,10 +247,9 @@ def main():
                 line = (f"{load:14s} pool K={k}: 1 thread {t1:.0f} us, 2 threads {t2:.0f} us, "
                         f"speed-up {t1 / t2:.2f}x")
                 if quiet:
-                    fastest, ceiling, over_fastest = pool_ceiling(t2, speeds[load][k])
-                    cpus = ", ".join(f"CPU {c} {t:.0f}" for c, t in speeds[load][k].items())
-                    line += (f"; pinned 1 thread {cpus} us: {over_fastest:.2f}x the fastest CPU, "
-                             f"which the CPUs bound at {ceiling:.2f}x")
+                    cpus, over_fastest, bound = pool_ceiling(t2, speeds[load][k])
+                    line += (f"; pinned 1 thread per CPU {cpus} us: {over_fastest:.2f}x the "
+                             f"fastest CPU, which the CPUs bound at {bound:.2f}x")
                 print(line, flush=True)
     with open(os.path.join(args.out, "load.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)
@@ -280,13 +279,12 @@ def main():
                     "the CPUs' bound (rates added) |\n|---|---|---|---|---|---|---|---|\n")
             for load, by_k in pools.items():
                 for k, (t1, t2) in by_k.items():
-                    cpus, over_fastest, ceiling = "-", "-", "-"
+                    cpus, over_fastest, bound = "-", "-", "-"
                     if load in speeds:
-                        _, bound, over = pool_ceiling(t2, speeds[load][k])
-                        cpus = " / ".join(f"{t:.0f}" for t in speeds[load][k].values())
-                        over_fastest, ceiling = f"{over:.2f}x", f"{bound:.2f}x"
+                        cpus, over, limit = pool_ceiling(t2, speeds[load][k])
+                        over_fastest, bound = f"{over:.2f}x", f"{limit:.2f}x"
                     f.write(f"| {load} | {k} | {t1:.0f} | {t2:.0f} | {t1 / t2:.2f}x | {cpus} | "
-                            f"{over_fastest} | {ceiling} |\n")
+                            f"{over_fastest} | {bound} |\n")
         if rows:
             f.write(f"\nScheduling obtained: {rows[0].get('scheduling', '?')}\n")
     print(f"wrote {os.path.join(args.out, 'load.md')} and load.csv")
