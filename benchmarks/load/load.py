@@ -11,8 +11,10 @@ optimisation-time percentiles, the task's verdict, the CPU time the experiment's
 slow_plans). Then, per load, the pool's speed-up of 2 threads over 1 from `core_solver_bench`
 (BM_Pendulum at K = 1000 and 10000); with no load, also each CPU's speed, pinned, just before
 and after (on a shared virtual machine the CPUs can differ for minutes, which bounds what two
-threads can gain; see benchmarks/cpu_speeds.py). Results: one row per run in `load.csv`, a
-Markdown table in `load.md`, each run's output in the out folder.
+threads can gain; see benchmarks/cpu_speeds.py), and the speed-up measured interleaved
+(BM_PendulumInterleaved: 1 thread pinned to each CPU and 2 threads in alternating segments of a
+few milliseconds, so that both see the machine in the same state). Results: one row per run in
+`load.csv`, a Markdown table in `load.md`, each run's output in the out folder.
 
 Never a timed test: a benchmark, for a machine you know is otherwise quiet. Typical use:
 
@@ -163,6 +165,17 @@ def pool_speedup(bench, repetitions):
     return {k: (v.get(1), v.get(2)) for k, v in sorted(times.items())}
 
 
+def interleaved_speedup(bench):
+    """BM_PendulumInterleaved's medians over its rounds (alternating segments): {K: (speed-up of
+    2 threads over the fastest CPU, the best speed-up the CPUs allowed)}."""
+    cmd = [bench, "--benchmark_filter=BM_PendulumInterleaved/K:(1000|10000)/threads:2/",
+           "--benchmark_format=json"]
+    data = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+    return {int(re.search(r"K:(\d+)", b["name"]).group(1)):
+            (b["speed-up over the fastest CPU"], b["the CPUs' bound"])
+            for b in data["benchmarks"] if "speed-up over the fastest CPU" in b}
+
+
 def cpu_speeds(bench, ks, min_time=0.3):
     """BM_Pendulum on 1 thread pinned to each CPU in turn (cpu_speeds.py's run_pinned):
     {K: {cpu: time [us]}}. On a shared virtual machine one CPU can run a fifth or a third slower
@@ -210,7 +223,7 @@ def main():
             sys.exit(f"load.py: {path} is not built (cmake --build {args.build})")
     extra = [a for kv in args.set for a in ("--set", kv)]
     os.makedirs(args.out, exist_ok=True)
-    rows, pools, speeds = [], {}, {}
+    rows, pools, speeds, interleaved = [], {}, {}, {}
     for load in loads:
         for experiment in experiments:
             for r in range(args.repeat):
@@ -238,6 +251,8 @@ def main():
                 before = cpu_speeds(bench, (1000, 10000)) if quiet else None
                 pools[load] = pool_speedup(bench, args.pool_repetitions)
                 after = cpu_speeds(bench, (1000, 10000)) if quiet else None
+                if quiet:
+                    interleaved[load] = interleaved_speedup(bench)
             finally:
                 busy.stop()
             if quiet:
@@ -250,6 +265,8 @@ def main():
                     cpus, over_fastest, bound = pool_ceiling(t2, speeds[load][k])
                     line += (f"; pinned 1 thread per CPU {cpus} us: {over_fastest:.2f}x the "
                              f"fastest CPU, which the CPUs bound at {bound:.2f}x")
+                    if k in interleaved[load]:
+                        line += ("; interleaved {:.2f}x of {:.2f}x".format(*interleaved[load][k]))
                 print(line, flush=True)
     with open(os.path.join(args.out, "load.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)
@@ -276,15 +293,18 @@ def main():
         if pools:
             f.write("\n| load | K | 1 thread [us] | 2 threads [us] | speed-up | "
                     "1 thread pinned per CPU [us] | 2 threads over the fastest CPU | "
-                    "the CPUs' bound (rates added) |\n|---|---|---|---|---|---|---|---|\n")
+                    "the CPUs' bound (rates added) | interleaved: over the fastest CPU / bound |\n"
+                    "|---|---|---|---|---|---|---|---|---|\n")
             for load, by_k in pools.items():
                 for k, (t1, t2) in by_k.items():
-                    cpus, over_fastest, bound = "-", "-", "-"
+                    cpus, over_fastest, bound, alternating = "-", "-", "-", "-"
                     if load in speeds:
                         cpus, over, limit = pool_ceiling(t2, speeds[load][k])
                         over_fastest, bound = f"{over:.2f}x", f"{limit:.2f}x"
+                    if k in interleaved.get(load, {}):
+                        alternating = "{:.2f}x / {:.2f}x".format(*interleaved[load][k])
                     f.write(f"| {load} | {k} | {t1:.0f} | {t2:.0f} | {t1 / t2:.2f}x | {cpus} | "
-                            f"{over_fastest} | {bound} |\n")
+                            f"{over_fastest} | {bound} | {alternating} |\n")
         if rows:
             f.write(f"\nScheduling obtained: {rows[0].get('scheduling', '?')}\n")
     print(f"wrote {os.path.join(args.out, 'load.md')} and load.csv")
