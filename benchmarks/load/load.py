@@ -27,6 +27,7 @@ import json
 import os
 import re
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -72,11 +73,11 @@ def slow_plans(plans_csv):
     starts = [float(r["start_time"]) for r in records]
     slow = []
     for i, t in enumerate(seconds):
-        around = sorted(seconds[max(0, i - NEIGHBOURS):i] + seconds[i + 1:i + 1 + NEIGHBOURS])
-        if around and t > SLOW_FACTOR * around[len(around) // 2]:
+        around = seconds[max(0, i - NEIGHBOURS):i] + seconds[i + 1:i + 1 + NEIGHBOURS]
+        if around and t > SLOW_FACTOR * statistics.median_high(around):
             slow.append(starts[i])
-    gaps = sorted(b - a for a, b in zip(slow, slow[1:]))
-    return len(slow), (gaps[len(gaps) // 2] if gaps else None)
+    gaps = [b - a for a, b in zip(slow, slow[1:])]
+    return len(slow), (statistics.median_high(gaps) if gaps else None)
 
 
 class Load:

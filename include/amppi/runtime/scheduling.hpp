@@ -132,10 +132,14 @@ inline bool lower_this_thread_to_nice(int nice) {
 /// ran ahead of every other process until the kernel's real-time throttling
 /// (kernel.sched_rt_runtime_us, 95 % of each second by default) stopped it for the rest of each
 /// second: beside two busy loops, one plan in ~40 took 3x the median, once a second (load.py).
-/// True when the thread now runs under a policy that is not real-time.
+/// True when the thread now runs under a policy that is not real-time; false when it could not
+/// leave it, or its policy could not be read.
 inline bool leave_realtime_scheduling() {
 #if defined(__linux__)
-  if (!this_thread_is_realtime()) return true;
+  int policy = 0;
+  sched_param param{};
+  if (pthread_getschedparam(pthread_self(), &policy, &param) != 0) return false;
+  if (policy != SCHED_FIFO && policy != SCHED_RR) return true;
   sched_param normal{};
   normal.sched_priority = 0;
   return pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal) == 0;
