@@ -34,4 +34,6 @@ function(amppi_add_benchmark)
   add_executable(${arg_NAME} ${arg_SOURCES})
   target_link_libraries(${arg_NAME} PRIVATE amppi::core ${arg_LIBS} benchmark::benchmark
                         amppi_project_warnings)
+  # benchmarks/support: what several benchmarks share (interleaved.hpp).
+  target_include_directories(${arg_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/benchmarks/support)
 endfunction()

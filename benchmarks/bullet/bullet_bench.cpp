@@ -8,7 +8,9 @@
 // - the solver's rollouts per second on the door model at K = 20, 100, 1000, 1 and 2 threads
 //   (>= 1.8x from 1 to 2 threads);
 // - the paper's configuration, 20 rollouts x 10 iterations x 66 steps per update with the hook
-//   engaged behind the handle: median time per update (<= 50 ms on 2 threads).
+//   engaged behind the handle: median time per update (<= 50 ms on 2 threads; issue 17: <= 25 ms
+//   and >= 1.8x over 1 thread), and its speed-up measured in alternating segments
+//   (BM_PaperUpdateInterleaved, benchmarks/support/interleaved.hpp).
 #include <algorithm>
 #include <chrono>
 #include <memory>
@@ -21,6 +23,7 @@
 #include "amppi/bullet/valve.hpp"
 #include "amppi/core/solver.hpp"
 #include "amppi/costs/interaction.hpp"
+#include "interleaved.hpp"
 #include "scenes.hpp"
 
 namespace {
@@ -371,6 +374,28 @@ void paper_update(benchmark::State& state) {
   state.counters["p90_ms"] = ms[ms.size() * 9 / 10];
   state.counters["contact"] = solver.rollout()[kHorizon / 2].hook_contact ? 1.0 : 0.0;
 }
+
+/// BM_PaperUpdate's issue-17 case (grip 1, snapshots 1) on 1 thread pinned to each CPU and on
+/// `threads` threads, in alternating segments of 1 + 3 updates (run_interleaved, ~0.5 s a
+/// round): the speed-up over the fastest CPU and the CPUs' bound, medians over the rounds, with
+/// the host's drift taken out.
+void BM_PaperUpdateInterleaved(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  DoorWorld model;
+  const InteractionState x0 = testing::dropped_in_door_state(model);
+  model.reset(x0);
+  Solver<DoorWorld, DoorCost> one(model, DoorCost{}, paper_config(20, 10, 1));
+  Solver<DoorWorld, DoorCost> many(model, DoorCost{}, paper_config(20, 10, threads));
+  double t_one = 0.0, t_many = 0.0;  // each solver's plan time, 0.1 s an update
+  const auto update = [&](Solver<DoorWorld, DoorCost>& solver, double& t) {
+    solver.update(x0, t, t + 0.1);
+    benchmark::DoNotOptimize(solver.inputs().data());
+    t += 0.1;
+  };
+  amppi::benchmarks::run_interleaved(
+      state, threads, [&] { update(one, t_one); }, [&] { update(many, t_many); },
+      {.warm = 1, .timed = 3, .unit = benchmark::kMillisecond});
+}
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
 #endif
@@ -386,6 +411,8 @@ BENCHMARK(BM_PaperUpdate)->ArgNames({"threads", "grip", "snapshots"})
     ->Args({1, 1, 0})->Args({2, 1, 0})
     ->Args({1, 2, 1})->Args({2, 2, 1})->Args({1, 2, 0})->Args({2, 2, 0})
     ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
+BENCHMARK(BM_PaperUpdateInterleaved)->ArgNames({"threads"})->Arg(2)
+    ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 }  // namespace
 BENCHMARK_MAIN();

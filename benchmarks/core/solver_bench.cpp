@@ -3,18 +3,8 @@
 // speed-up measured with the host's drift taken out (BM_PendulumInterleaved).
 #include <benchmark/benchmark.h>
 
-#include <algorithm>
-#include <chrono>
-#include <limits>
-#include <string>
-#include <vector>
-
-#if defined(__linux__)
-#include <pthread.h>
-#include <sched.h>
-#endif
-
 #include "amppi/core/solver.hpp"
+#include "interleaved.hpp"
 #include "pendulum_once.hpp"
 #include "toy_models.hpp"
 
@@ -72,46 +62,10 @@ void BM_Overhead6D(benchmark::State& state) {
   run_updates<NullModel6, InputCost6>(state, base_config(6, 0.015, 66), 0.0);
 }
 
-#if defined(__linux__)
-/// Restricts the calling thread to the CPUs in `cpus`; whether it could.
-bool pin_to(const cpu_set_t& cpus) {
-  return pthread_setaffinity_np(pthread_self(), sizeof cpus, &cpus) == 0;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-#endif
-
 /// The pool's speed-up of `threads` threads over 1 on the pendulum, with the host's drift taken
-/// out. On a shared virtual machine one CPU can run 20-30 % slower than another for seconds to
-/// minutes, so two benchmarks run one after the other (BM_Pendulum at threads:1, then threads:2)
-/// can see different machines, and an unpinned 1-thread time depends on which CPU it landed on.
-/// Here every round times a 1-thread solver pinned to each of the process's CPUs in turn, then
-/// the `threads`-thread solver unpinned, each a segment of kWarm untimed and kTimed timed updates
-/// (a few ms at K = 1000), so that all of a round sees the machine in one state. Counters,
-/// medians over the rounds: each CPU's 1-thread time, the `threads`-thread time, the speed-up
-/// over the fastest CPU of the round (the most conservative reading), and the best speed-up the
-/// round's CPUs allowed (the fastest `threads` CPUs' rates added; cpu_speeds.py's bound).
-/// Linux only (it pins threads); skipped with one CPU.
+/// out (run_interleaved: a 1-thread solver pinned to each CPU and the `threads`-thread solver in
+/// alternating segments of 2 + 10 updates, a few ms at K = 1000; medians over the rounds).
 void BM_PendulumInterleaved(benchmark::State& state) {
-#if defined(__linux__)
-  constexpr int kWarm = 2, kTimed = 10;
-  cpu_set_t all;
-  CPU_ZERO(&all);
-  if (pthread_getaffinity_np(pthread_self(), sizeof all, &all) != 0) {
-    state.SkipWithError("pthread_getaffinity_np failed");
-    return;
-  }
-  std::vector<int> cpus;
-  for (int c = 0; c < CPU_SETSIZE; ++c) {
-    if (CPU_ISSET(c, &all)) cpus.push_back(c);
-  }
-  if (cpus.size() < 2) {
-    state.SkipWithError("needs at least 2 CPUs");
-    return;
-  }
   SolverConfig cfg = base_config(1, 0.05, 15);
   cfg.rollouts = static_cast<int>(state.range(0));
   cfg.threads = 1;
@@ -120,51 +74,13 @@ void BM_PendulumInterleaved(benchmark::State& state) {
   Solver<Pendulum, SwingUpCost> many(Pendulum{}, SwingUpCost{}, cfg);
   const Eigen::Vector2d x0(3.14, 0.0);
   double t = 0.0;
-  // Microseconds per update of kTimed updates after kWarm (the data moving to this CPU's cache).
-  const auto segment = [&](Solver<Pendulum, SwingUpCost>& solver) {
-    for (int i = 0; i < kWarm; ++i, t += cfg.dt) solver.update(x0, t);
-    const auto start = std::chrono::steady_clock::now();
-    for (int i = 0; i < kTimed; ++i, t += cfg.dt) solver.update(x0, t);
+  const auto update = [&](Solver<Pendulum, SwingUpCost>& solver) {
+    solver.update(x0, t);
     benchmark::DoNotOptimize(solver.inputs().data());
-    return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
-               .count() / kTimed;
+    t += cfg.dt;
   };
-  std::vector<std::vector<double>> single(cpus.size());
-  std::vector<double> multi, speedup, bound;
-  for (auto _ : state) {
-    for (std::size_t i = 0; i < cpus.size(); ++i) {
-      cpu_set_t only;
-      CPU_ZERO(&only);
-      CPU_SET(cpus[i], &only);
-      if (!pin_to(only)) break;
-      single[i].push_back(segment(one));
-    }
-    if (!pin_to(all) || single.back().size() != multi.size() + 1) {
-      state.SkipWithError("pthread_setaffinity_np failed");
-      break;
-    }
-    multi.push_back(segment(many));
-    std::vector<double> times;
-    for (const auto& cpu : single) times.push_back(cpu.back());
-    std::sort(times.begin(), times.end());
-    // The fastest `threads` CPUs' rates added, in units of the fastest CPU's.
-    double rates = 0.0;
-    for (std::size_t i = 0; i < times.size() && i < static_cast<std::size_t>(cfg.threads); ++i) {
-      rates += times.front() / times[i];
-    }
-    speedup.push_back(times.front() / multi.back());
-    bound.push_back(rates);
-  }
-  if (multi.empty()) return;
-  for (std::size_t i = 0; i < cpus.size(); ++i) {
-    state.counters["1 thread CPU " + std::to_string(cpus[i]) + " [us]"] = median(single[i]);
-  }
-  state.counters[std::to_string(cfg.threads) + " threads [us]"] = median(multi);
-  state.counters["speed-up over the fastest CPU"] = median(speedup);
-  state.counters["the CPUs' bound"] = median(bound);
-#else
-  state.SkipWithError("pins threads to CPUs: Linux only");
-#endif
+  amppi::benchmarks::run_interleaved(
+      state, cfg.threads, [&] { update(one); }, [&] { update(many); });
 }
 BENCHMARK(BM_PendulumInterleaved)
     ->Args({1000, 2})
