@@ -4,7 +4,6 @@ target_include_directories(core_solver_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/
 amppi_add_test(NAME core_rng_test SOURCES rng_test.cpp)
 amppi_add_test(NAME core_savgol_test SOURCES savgol_test.cpp)
 amppi_add_test(NAME core_thread_pool_test SOURCES thread_pool_test.cpp)
-amppi_add_test(NAME core_pool_sharing_test SOURCES pool_sharing_test.cpp)
 amppi_add_test(NAME core_templated_model_test SOURCES templated_model_test.cpp)
 target_include_directories(core_templated_model_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 

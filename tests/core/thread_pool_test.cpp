@@ -1,7 +1,6 @@
 // Tests of the solver's thread pool: every index once, every worker once, home ranges kept,
-// exceptions carried to the caller, no call waiting for a worker that is not running, a
-// started chunk of a worker that stops run again by another (backups), the workers named, and
-// the calls run on the caller alone when the threads share one core.
+// exceptions carried to the caller, no call waiting for a worker that is not running, and a
+// started chunk of a worker that stops run again by another (backups), the workers named.
 #include "amppi/core/thread_pool.hpp"
 
 #include <gtest/gtest.h>
@@ -361,65 +360,6 @@ TEST(ThreadPool, ABackupFinishesTheChunkOfAWorkerThatStopped) {
     for (std::size_t c = 0; c < 1000; ++c) EXPECT_EQ(counting.commits[c].load(), 1) << c;
   }
 }
-
-#if defined(__linux__)
-// A BackupTask whose chunks spin for a while (work, not sleep: a sleeping chunk would leave the
-// core to the other thread), each result committed once.
-struct SpinningTask {
-  CountingTask::Shared* shared;
-  std::chrono::microseconds spin;
-  void prepare(int w, std::size_t c) const { CountingTask{shared}.prepare(w, c); }
-  void run(int w, std::size_t c, const ChunkRun& r) const {
-    const auto until = std::chrono::steady_clock::now() + spin;
-    while (std::chrono::steady_clock::now() < until) {
-    }
-    CountingTask{shared}.run(w, c, r);
-  }
-  void commit(int w, std::size_t c) const { CountingTask{shared}.commit(w, c); }
-};
-
-// Every thread of the pool (and the caller) on one CPU: two threads then do no more than one
-// core's work, so the pool tries its caller alone (PoolSharing), which does as much or more,
-// and every call's results stay whole. The bound on the calls is for a failure only (a call
-// takes ~0.4 ms; the first trial comes after ~0.1 s).
-TEST(ThreadPool, OnOneCoreTheCallsRunOnTheCallerAlone) {
-  cpu_set_t before;
-  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof before, &before), 0);
-  int cpu = 0;
-  while (cpu < CPU_SETSIZE && !CPU_ISSET(cpu, &before)) ++cpu;
-  ASSERT_LT(cpu, CPU_SETSIZE);
-  {
-    ThreadPool pool(2);
-    cpu_set_t one;
-    CPU_ZERO(&one);
-    CPU_SET(cpu, &one);
-    pool.for_each_worker([&](int) { pthread_setaffinity_np(pthread_self(), sizeof one, &one); });
-    constexpr std::size_t kChunks = 8;
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    int calls = 0;
-    while (pool.calls_run_alone() == 0 && std::chrono::steady_clock::now() < deadline) {
-      CountingTask::Shared shared(kChunks, 2);
-      pool.parallel_for_with_backups(kChunks,
-                                     SpinningTask{&shared, std::chrono::microseconds(50)});
-      pool.wait_idle();
-      for (std::size_t c = 0; c < kChunks; ++c) {
-        ASSERT_EQ(shared.commits[c].load(), 1) << "call " << calls << ", chunk " << c;
-        ASSERT_EQ(shared.out[c], c * c);
-      }
-      ++calls;
-    }
-    EXPECT_GT(pool.calls_run_alone(), 0u) << "after " << calls << " calls";
-    // for_each_worker still runs on every worker, alone or not.
-    std::array<std::atomic<int>, 2> ran{};
-    pool.for_each_worker([&](int w) { ran[static_cast<std::size_t>(w)]++; });
-    EXPECT_EQ(ran[0].load(), 1);
-    EXPECT_EQ(ran[1].load(), 1);
-    pool.for_each_worker(
-        [&](int) { pthread_setaffinity_np(pthread_self(), sizeof before, &before); });
-  }
-  pthread_setaffinity_np(pthread_self(), sizeof before, &before);
-}
-#endif
 
 TEST(ThreadPool, RejectsZeroWorkers) { EXPECT_THROW(ThreadPool(0), std::invalid_argument); }
 

@@ -21,8 +21,6 @@
 #include <utility>
 #include <vector>
 
-#include "amppi/core/pool_sharing.hpp"
-
 #if defined(__linux__)
 #include <pthread.h>
 #include <time.h>
@@ -102,18 +100,6 @@ concept BackupTask =
 /// runnable thread after the first ~20 us), which keeps the fork latency at a few microseconds
 /// between the solver's phases without burning a core while the solver is idle; the caller's
 /// join spins ~20 us, then blocks (in a backup call, until a commit or the next backup check).
-///
-/// Sharing the cores: when other processes leave the pool's threads too little CPU, a call on
-/// all of them is slower than on the caller alone (beside one busy loop at nice 0 in a session
-/// of its own, the kernel's autogroup scheduling gives the process one core's worth, and the
-/// pendulum's update on 2 workers read 0.98x of one; beside two at nice 19, 0.76-0.85x). So the
-/// pool measures the work its parallel_for_with_backups calls get done per wall time (the
-/// chunks' run times, each at most twice the call's median, so that a descheduled runner's long
-/// chunk does not count as work; a call alone counts its chunks at the last such mean) and lets
-/// PoolSharing decide: where a window of calls (0.1 s at least) on the pool did less than 1.25
-/// times one thread's work on a core of its own, a trial alone, kept only if it does more;
-/// alone, a trial of the threads every 2 s. Results do not change (they never depend on which
-/// worker ran a chunk); running_alone() and calls_run_alone() tell what it did.
 /// One call at a time: the pool is not meant to be shared between callers.
 class ThreadPool {
  public:
@@ -159,13 +145,6 @@ class ThreadPool {
   /// Number of workers, the calling thread included.
   [[nodiscard]] int size() const noexcept { return workers_; }
 
-  /// Whether the pool runs parallel_for and parallel_for_with_backups calls on the caller alone
-  /// for now, its threads having done no more together than the caller does alone (see "Sharing
-  /// the cores" in the class comment). for_each_worker always runs on every worker.
-  [[nodiscard]] bool running_alone() const noexcept { return sharing_.alone(); }
-  /// parallel_for_with_backups calls run on the caller alone so far (see running_alone()).
-  [[nodiscard]] std::uint64_t calls_run_alone() const noexcept { return calls_alone_; }
-
   /// The first chunk of worker w's home range in a call over `chunks` chunks (w in [0, size()];
   /// home_begin(size(), chunks) == chunks): worker w's range is [home_begin(w), home_begin(w +
   /// 1)), the same in every call over that many chunks. A caller that splits later work the same
@@ -182,7 +161,7 @@ class ThreadPool {
   void parallel_for(std::size_t n, std::size_t chunk, F&& fn) {
     if (n == 0) return;
     chunk = std::max<std::size_t>(chunk, 1);
-    if (workers_ == 1 || n <= chunk || sharing_.alone()) {
+    if (workers_ == 1 || n <= chunk) {
       for (std::size_t b = 0; b < n; b += chunk) fn(0, b, std::min(n, b + chunk));
       return;
     }
@@ -199,19 +178,12 @@ class ThreadPool {
   template <BackupTask T>
   void parallel_for_with_backups(std::size_t chunks, const T& task) {
     if (chunks == 0) return;
-    const bool alone = workers_ > 1 && sharing_.alone();
-    if (workers_ == 1 || chunks == 1 || alone) {
-      const std::int64_t start = alone ? now_ns() : 0;
-      const ChunkRun solo(nullptr, 0, false);
+    if (workers_ == 1 || chunks == 1) {
+      const ChunkRun alone(nullptr, 0, false);
       for (std::size_t c = 0; c < chunks; ++c) {
         task.prepare(0, c);
-        task.run(0, c, solo);
+        task.run(0, c, alone);
         task.commit(0, c);
-      }
-      if (alone) {
-        ++calls_alone_;
-        const std::int64_t end = now_ns();
-        sharing_.count(static_cast<std::int64_t>(chunks) * chunk_work_ns_, end - start, end);
       }
       return;
     }
@@ -233,7 +205,6 @@ class ThreadPool {
     if (chunks <= chunk_capacity_) return;
     wait_idle();
     chunk_states_ = std::make_unique<ChunkState[]>(chunks);
-    chunk_times_.assign(chunks, 0);
     chunk_capacity_ = chunks;
   }
 
@@ -476,7 +447,6 @@ class ThreadPool {
 
   void dispatch_backups(const Job& job) {
     const std::size_t chunks = job.n;
-    const std::int64_t call_start = now_ns();
     const std::uint64_t serial = open_call(job, chunks, [&](std::uint64_t generation) {
       preparing_.store(ticket(generation, 0), std::memory_order_relaxed);
     });
@@ -495,26 +465,12 @@ class ThreadPool {
          open = ticket(generation, 0)) {
       cpu_relax();
     }
-    const std::int64_t call_ns = now_ns() - call_start;
     // The next call's backups wait about twice the mean chunk time (a quarter new each call).
     std::int64_t total = 0;
     for (std::size_t c = 0; c < chunks; ++c) {
-      const std::int64_t ran = chunk_states_[c].ran_ns.load(std::memory_order_relaxed);
-      chunk_times_[c] = ran;
-      total += ran;
+      total += chunk_states_[c].ran_ns.load(std::memory_order_relaxed);
     }
     const std::int64_t mean = total / static_cast<std::int64_t>(chunks);
-    // The work done: the chunks' times, each at most twice the median (a chunk whose runner
-    // was descheduled took longer without doing more). A call alone counts its chunks at this
-    // mean (see parallel_for_with_backups).
-    const auto middle = chunk_times_.begin() + static_cast<std::ptrdiff_t>(chunks / 2);
-    std::nth_element(chunk_times_.begin(), middle,
-                     chunk_times_.begin() + static_cast<std::ptrdiff_t>(chunks));
-    const std::int64_t cap = 2 * *middle;
-    std::int64_t work = 0;
-    for (std::size_t c = 0; c < chunks; ++c) work += std::min(chunk_times_[c], cap);
-    chunk_work_ns_ = work / static_cast<std::int64_t>(chunks);
-    sharing_.count(work, call_ns, call_start + call_ns);
     chunk_ns_ = chunk_ns_ < 0 ? mean : (3 * chunk_ns_ + mean) / 4;
     backup_after_ns_ = std::clamp<std::int64_t>(2 * chunk_ns_ + kBackupSlackNs, kBackupSlackNs,
                                                 kBackupAfterMaxNs);
@@ -875,13 +831,6 @@ class ThreadPool {
   std::atomic<bool> caller_waiting_{false};
   std::int64_t chunk_ns_ = -1;  // mean chunk time so far (-1: none yet)
   std::int64_t backup_after_ns_ = 1'000'000;
-  // Sharing the cores: what decides (the caller's alone), its unit of work for a call alone
-  // (the mean of the last backup call's chunks, each at most twice the median), the chunks'
-  // times (scratch), and the calls run alone.
-  PoolSharing sharing_;
-  std::int64_t chunk_work_ns_ = 0;
-  std::vector<std::int64_t> chunk_times_;
-  std::uint64_t calls_alone_ = 0;
 };
 
 }  // namespace amppi
