@@ -376,9 +376,11 @@ void paper_update(benchmark::State& state) {
 }
 
 /// BM_PaperUpdate's issue-17 case (grip 1, snapshots 1) on 1 thread pinned to each CPU and on
-/// `threads` threads, in alternating segments of 1 + 3 updates (run_interleaved, ~0.5 s a
-/// round): the speed-up over the fastest CPU and the CPUs' bound, medians over the rounds, with
-/// the host's drift taken out.
+/// `threads` threads, in alternating segments of 2 + 6 updates (run_interleaved, ~0.85 s a
+/// round): the speed-up over the fastest CPU and the CPUs' bound, with the host's drift taken
+/// out. Segments of 1 + 3 read the 2-thread update at 23.9 ms where BM_PaperUpdate read 22.7
+/// (the workers' Bullet worlds not yet back in their caches after the 1-thread segments); 2 + 6
+/// read 22.4 ms.
 void BM_PaperUpdateInterleaved(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
   DoorWorld model;
@@ -394,7 +396,7 @@ void BM_PaperUpdateInterleaved(benchmark::State& state) {
   };
   amppi::benchmarks::run_interleaved(
       state, threads, [&] { update(one, t_one); }, [&] { update(many, t_many); },
-      {.warm = 1, .timed = 3, .unit = benchmark::kMillisecond});
+      {.warm = 2, .timed = 6, .unit = benchmark::kMillisecond});
 }
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
@@ -412,7 +414,7 @@ BENCHMARK(BM_PaperUpdate)->ArgNames({"threads", "grip", "snapshots"})
     ->Args({1, 2, 1})->Args({2, 2, 1})->Args({1, 2, 0})->Args({2, 2, 0})
     ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
 BENCHMARK(BM_PaperUpdateInterleaved)->ArgNames({"threads"})->Arg(2)
-    ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(5.0);
+    ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(8.0);
 
 }  // namespace
 BENCHMARK_MAIN();

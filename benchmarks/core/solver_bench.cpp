@@ -64,7 +64,8 @@ void BM_Overhead6D(benchmark::State& state) {
 
 /// The pool's speed-up of `threads` threads over 1 on the pendulum, with the host's drift taken
 /// out (run_interleaved: a 1-thread solver pinned to each CPU and the `threads`-thread solver in
-/// alternating segments of 2 + 10 updates, a few ms at K = 1000; medians over the rounds).
+/// alternating segments of 2 + 10 updates, a few ms at K = 1000; ratios of the medians over the
+/// rounds).
 void BM_PendulumInterleaved(benchmark::State& state) {
   SolverConfig cfg = base_config(1, 0.05, 15);
   cfg.rollouts = static_cast<int>(state.range(0));

@@ -167,8 +167,9 @@ def pool_speedup(bench, repetitions):
 
 
 def interleaved_speedup(bench):
-    """BM_PendulumInterleaved's medians over its rounds (alternating segments): {K: (speed-up of
-    2 threads over the fastest CPU, the best speed-up the CPUs allowed)}."""
+    """BM_PendulumInterleaved's figures, from the medians over its rounds of alternating
+    segments: {K: (speed-up of 2 threads over the fastest CPU, the best speed-up the CPUs
+    allowed)}."""
     cmd = [bench, "--benchmark_filter=BM_PendulumInterleaved/K:(1000|10000)/threads:2/",
            "--benchmark_format=json"]
     data = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)

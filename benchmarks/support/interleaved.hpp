@@ -34,12 +34,15 @@ struct Segments {
 
 /// Runs the benchmark's rounds: each calls `one()` (the work on 1 thread) in a segment on each
 /// CPU of the calling thread's affinity, pinned there, and `many()` (the same work on `threads`
-/// threads) in a segment unpinned. Sets the counters, medians over the rounds (times per call in
-/// segments.unit): "1 thread CPU c [unit]", "<threads> threads [unit]", "speed-up over the fastest
-/// CPU" (the round's fastest 1-thread time over its n-thread time: the most conservative
-/// reading), and "the CPUs' bound" (the fastest `threads` CPUs' rates added, in units of the
-/// fastest's: what the round's CPUs allowed). Skips with an error on fewer than 2 CPUs, where
-/// the affinity cannot be set, and off Linux.
+/// threads) in a segment unpinned. Sets the counters: the medians over the rounds of each
+/// segment's time per call (in segments.unit), "1 thread CPU c [unit]" and "<threads> threads
+/// [unit]", and from them "speed-up over the fastest CPU" (the fastest CPU's median over the
+/// n-thread one: the most conservative reading) and "the CPUs' bound" (the fastest `threads`
+/// CPUs' rates added, in units of the fastest's: what the CPUs allowed). The rounds interleave
+/// the segments, so that all the medians come from the same spell of the machine; a ratio per
+/// round would take the lower of two noisy 1-thread segments and read low (the paper's update:
+/// 1.78x per round where the medians' ratio read 1.83x). Skips with an error on fewer than 2
+/// CPUs, where the affinity cannot be set, and off Linux.
 template <class One, class Many>
 void run_interleaved(benchmark::State& state, int threads, One&& one, Many&& many,
                      Segments segments = {}) {
@@ -72,7 +75,7 @@ void run_interleaved(benchmark::State& state, int threads, One&& one, Many&& man
     return;
   }
   std::vector<std::vector<double>> single(cpus.size());
-  std::vector<double> multi, speedup, bound;
+  std::vector<double> multi;
   for (auto _ : state) {
     bool pinned = true;
     for (std::size_t i = 0; i < cpus.size() && pinned; ++i) {
@@ -87,23 +90,21 @@ void run_interleaved(benchmark::State& state, int threads, One&& one, Many&& man
       break;
     }
     multi.push_back(segment(many));
-    std::vector<double> times;
-    for (const auto& cpu : single) times.push_back(cpu.back());
-    std::sort(times.begin(), times.end());
-    double rates = 0.0;
-    for (std::size_t i = 0; i < times.size() && i < static_cast<std::size_t>(threads); ++i) {
-      rates += times.front() / times[i];
-    }
-    speedup.push_back(times.front() / multi.back());
-    bound.push_back(rates);
   }
   if (multi.empty()) return;
+  std::vector<double> times;  // each CPU's median 1-thread time
   for (std::size_t i = 0; i < cpus.size(); ++i) {
-    state.counters["1 thread CPU " + std::to_string(cpus[i]) + suffix] = median(single[i]);
+    times.push_back(median(single[i]));
+    state.counters["1 thread CPU " + std::to_string(cpus[i]) + suffix] = times.back();
+  }
+  std::sort(times.begin(), times.end());
+  double rates = 0.0;
+  for (std::size_t i = 0; i < times.size() && i < static_cast<std::size_t>(threads); ++i) {
+    rates += times.front() / times[i];
   }
   state.counters[std::to_string(threads) + " threads" + suffix] = median(multi);
-  state.counters["speed-up over the fastest CPU"] = median(speedup);
-  state.counters["the CPUs' bound"] = median(bound);
+  state.counters["speed-up over the fastest CPU"] = times.front() / median(multi);
+  state.counters["the CPUs' bound"] = rates;
 #else
   (void)threads;
   (void)one;
