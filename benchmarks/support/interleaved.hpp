@@ -42,11 +42,15 @@ struct Segments {
 /// the segments, so that all the medians come from the same spell of the machine; a ratio per
 /// round would take the lower of two noisy 1-thread segments and read low (the paper's update:
 /// 1.78x per round where the medians' ratio read 1.83x). Skips with an error on fewer than 2
-/// CPUs, where the affinity cannot be set, and off Linux.
+/// CPUs, where the affinity cannot be set, for segments of no timed call, and off Linux.
 template <class One, class Many>
 void run_interleaved(benchmark::State& state, int threads, One&& one, Many&& many,
                      Segments segments = {}) {
 #if defined(__linux__)
+  if (segments.warm < 0 || segments.timed < 1) {
+    state.SkipWithError("run_interleaved: warm should be at least 0 and timed at least 1");
+    return;
+  }
   const double unit = benchmark::GetTimeUnitMultiplier(segments.unit);
   const std::string suffix = std::string(" [") + benchmark::GetTimeUnitString(segments.unit) + "]";
   const auto segment = [&](auto& work) {
