@@ -86,6 +86,12 @@ class RealtimeThread {
 namespace scheduling_detail {
 /// The calling thread's kernel id (Linux gives each thread its own nice value).
 inline id_t this_thread_id() { return static_cast<id_t>(syscall(SYS_gettid)); }
+/// Whether the calling thread's scheduling policy could be read (into `policy`).
+inline bool read_this_thread_policy(int& policy) {
+  sched_param param{};
+  return pthread_getschedparam(pthread_self(), &policy, &param) == 0;
+}
+inline bool is_realtime_policy(int policy) { return policy == SCHED_FIFO || policy == SCHED_RR; }
 }  // namespace scheduling_detail
 #endif
 
@@ -117,9 +123,8 @@ inline bool lower_this_thread_to_nice(int nice) {
 [[nodiscard]] inline bool this_thread_is_realtime() {
 #if defined(__linux__)
   int policy = 0;
-  sched_param param{};
-  if (pthread_getschedparam(pthread_self(), &policy, &param) != 0) return false;
-  return policy == SCHED_FIFO || policy == SCHED_RR;
+  return scheduling_detail::read_this_thread_policy(policy) &&
+         scheduling_detail::is_realtime_policy(policy);
 #else
   return false;
 #endif
@@ -137,9 +142,8 @@ inline bool lower_this_thread_to_nice(int nice) {
 inline bool leave_realtime_scheduling() {
 #if defined(__linux__)
   int policy = 0;
-  sched_param param{};
-  if (pthread_getschedparam(pthread_self(), &policy, &param) != 0) return false;
-  if (policy != SCHED_FIFO && policy != SCHED_RR) return true;
+  if (!scheduling_detail::read_this_thread_policy(policy)) return false;
+  if (!scheduling_detail::is_realtime_policy(policy)) return true;
   sched_param normal{};
   normal.sched_priority = 0;
   return pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal) == 0;
