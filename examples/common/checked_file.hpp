@@ -1,8 +1,10 @@
 // CheckedFile: a file an example writes (its log, plans, metadata), with every failure a
 // ConfigError naming the file: the folder cannot be made, the file cannot be opened (a name too
-// long), or a write was lost (a full disk).
+// long), or a write was lost (a full disk), found as soon as the stream knows of it.
 #pragma once
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -28,15 +30,36 @@ class CheckedFile {
     out_.precision(9);
   }
   std::ofstream& stream() { return out_; }
+  /// Throws ConfigError if a write failed so far (the stream's buffer could not be written
+  /// out); cheap, so a run can check after every row instead of learning of a full disk at its
+  /// end.
+  void check() {
+    if (!out_.good()) fail();
+  }
+  /// Writes out what is buffered and checks it arrived: before a run, with the header written,
+  /// this finds an output that takes no data (a full disk, /dev/full) before the run's time is
+  /// spent.
+  void flush_and_check() {
+    errno = 0;
+    out_.flush();
+    if (!out_.good()) fail();
+  }
   /// Flushes and closes; throws ConfigError if anything written was lost.
   void finish() {
+    errno = 0;
     out_.flush();
     const bool ok = out_.good();
     out_.close();
-    if (!ok || out_.fail()) throw ConfigError(path_ + ": writing the file failed (disk full?)");
+    if (!ok || out_.fail()) fail();
   }
 
  private:
+  [[noreturn]] void fail() const {
+    const int error = errno;
+    throw ConfigError(path_ + ": writing the file failed (" +
+                      (error != 0 ? std::string(std::strerror(error)) : "disk full?") + ")");
+  }
+
   std::string path_;
   std::ofstream out_;
 };

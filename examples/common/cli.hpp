@@ -18,6 +18,7 @@
 
 #include "config.hpp"
 #include "key_meanings.hpp"
+#include "stop_signals.hpp"
 
 namespace amppi::examples {
 
@@ -29,6 +30,43 @@ struct Options {
   bool quiet = false;
   bool print_config = false;  ///< print every key with its default, range and meaning; no run
 };
+
+/// `text` with every control character written as an escape (\n, \t, \xNN; in UTF-8 also the
+/// C1 controls U+0080-U+009F, as \u00NN): a message echoes values from a configuration file
+/// that may come from anyone, and an escape sequence in one must not reach the terminal.
+inline std::string printable(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  const auto hex = [&out](const char* prefix, unsigned v) {
+    static constexpr char digits[] = "0123456789abcdef";
+    out += prefix;
+    out += digits[(v >> 4) & 0xf];
+    out += digits[v & 0xf];
+  };
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c < 0x20 || c == 0x7f) {
+      hex("\\x", c);
+    } else if (c == 0xc2 && i + 1 < text.size() &&
+               static_cast<unsigned char>(text[i + 1]) >= 0x80 &&
+               static_cast<unsigned char>(text[i + 1]) <= 0x9f) {
+      hex("\\u00", static_cast<unsigned char>(text[++i]));
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out;
+}
+
+/// Prints "program: prefix message" to stderr, the message through printable().
+inline void print_error(const char* program, const char* prefix, std::string_view message) {
+  std::fprintf(stderr, "%s: %s%s\n", printable(program).c_str(), prefix,
+               printable(message).c_str());
+}
 
 inline void print_usage(const char* program, const char* what) {
   std::printf(
@@ -102,7 +140,7 @@ inline Options parse_options(int argc, char** argv, const char* what, const std:
   try {
     line = parse_arguments(std::vector<std::string>(argv + 1, argv + argc), name);
   } catch (const ConfigError& e) {
-    std::fprintf(stderr, "%s: %s\n", argv[0], e.what());
+    print_error(argv[0], "", e.what());
     std::exit(2);
   }
   if (line.help) {
@@ -238,15 +276,17 @@ struct Criterion {
 };
 
 /// Prints the criteria (each with name, passed and detail); returns the process exit code (0
-/// when all passed).
+/// when all passed, 1 otherwise, also for an empty list).
 template <class C>
 int report(const std::string& experiment, const std::vector<C>& criteria) {
-  bool all = true;
+  // No criterion is no verdict: a task that judged nothing has not succeeded.
+  bool all = !criteria.empty();
   std::printf("\n%s: summary\n", experiment.c_str());
   for (const auto& c : criteria) {
     std::printf("  [%s] %s: %s\n", c.passed ? "PASS" : "FAIL", c.name.c_str(), c.detail.c_str());
     all = all && c.passed;
   }
+  if (criteria.empty()) std::printf("  (no criteria: nothing was judged)\n");
   std::printf("%s: %s\n", experiment.c_str(), all ? "all criteria met" : "FAILED");
   return all ? 0 : 1;
 }
@@ -258,34 +298,36 @@ template <class F>
 int guarded_main(const char* program, F&& body) {
   try {
     return body();
+  } catch (const Interrupted& e) {
+    print_error(program, "", e.what());
+    return e.exit_status();
   } catch (const ConfigError& e) {
-    std::fprintf(stderr, "%s: configuration error: %s\n", program, e.what());
+    print_error(program, "configuration error: ", e.what());
     return 2;
   } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "%s: invalid parameter: %s\n", program, e.what());
+    print_error(program, "invalid parameter: ", e.what());
     return 2;
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr,
-                 "%s: out of memory: the settings need more memory than there is; lower "
-                 "solver.rollouts, solver.steps, solver.iterations or solver.threads (the solver "
-                 "keeps rollouts x steps x 6 doubles of samples, and a copy of the model per "
-                 "thread)\n",
-                 program);
+    print_error(program, "",
+                "out of memory: the settings need more memory than there is; lower "
+                "solver.rollouts, solver.steps, solver.iterations or solver.threads (the solver "
+                "keeps rollouts x steps x 6 doubles of samples, and a copy of the model per "
+                "thread)");
     return 2;
   } catch (const std::ios_base::failure& e) {
-    std::fprintf(stderr, "%s: input/output error: %s\n", program, e.what());
+    print_error(program, "input/output error: ", e.what());
     return 1;
   } catch (const std::system_error& e) {
-    std::fprintf(stderr,
-                 "%s: system error: %s (if it came from starting the solver's threads: "
-                 "solver.threads needs that many from the system; lower it)\n",
-                 program, e.what());
+    print_error(program, "system error: ",
+                std::string(e.what()) +
+                    " (if it came from starting the solver's threads: solver.threads needs that "
+                    "many from the system; lower it)");
     return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: error: %s\n", program, e.what());
+    print_error(program, "error: ", e.what());
     return 1;
   } catch (...) {
-    std::fprintf(stderr, "%s: error: an exception that is not a std::exception\n", program);
+    print_error(program, "error: ", "an exception that is not a std::exception");
     return 1;
   }
 }

@@ -29,6 +29,8 @@
 #include "checked_file.hpp"
 #include "cli.hpp"
 #include "config.hpp"
+#include "settings.hpp"
+#include "stop_signals.hpp"
 
 namespace amppi::examples {
 
@@ -65,7 +67,8 @@ inline std::string sibling(const std::string& csv, const std::string& suffix) {
 inline void read_physics(Config& c, BulletSettings& physics) {
   physics.contact_friction =
       c.get<double>("physics.contact_friction", physics.contact_friction, non_negative());
-  physics.physics_substeps = c.get<int>("physics.substeps", physics.physics_substeps, at_least(1));
+  physics.physics_substeps = c.get<int>("physics.substeps", physics.physics_substeps,
+                                        between(1, RunLimits::physics_substeps));
 }
 
 /// The AM's settings both tasks read (the planner's model; the plant too unless plant.am.*
@@ -105,12 +108,15 @@ inline FreeFlightWeights read_free_flight_weights(Config& c) {
 /// `log_every`-th), its _plans.csv and _meta.json (`meta`, the task's geometry, with the clock,
 /// the latency model, the solver seed, amppi's version and commit, and the resolved
 /// configuration `config_json`, every key with the value the run used); prints
-/// progress; returns the record.
+/// progress; returns the record. SIGINT or SIGTERM ends the run at the next controller period:
+/// the files are written as for a whole run, the meta file's "interrupted" names the signal
+/// and the time, and Interrupted is thrown (guarded_main's exit status 130 or 143).
 template <class Object, class Cost>
 RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::json& meta_geometry,
                          const Options& options, const SolverConfig& solver,
                          const runtime::RuntimeConfig& runtime_config, int log_every = 1,
                          const nlohmann::json& config_json = {}) {
+  check_run_work(solver, runtime_config, task.world.physics.physics_substeps);
   CheckedFile csv_file(options.output);
   auto& csv = csv_file.stream();
   csv << "time,mode,x,y,z,roll,pitch,yaw,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,"
@@ -119,9 +125,11 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
          "disturbance_fx,disturbance_fy,disturbance_fz";
   for (const auto& name : Cost::names) csv << ",cost_" << name;
   csv << "\n";
+  csv_file.flush_and_check();
   CheckedFile plans_file(detail::sibling(options.output, "_plans.csv"));
   auto& plans_csv = plans_file.stream();
   plans_csv << "sequence,start_time,ready_time,release_time,optimization_seconds,cost,outcome\n";
+  plans_file.flush_and_check();
 
   long tick = 0;
   std::size_t plans = 0;
@@ -152,6 +160,7 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
           << disturbance.y() << ',' << disturbance.z();
       for (double v : terms) csv << ',' << v;
       csv << '\n';
+      csv_file.check();
     }
     if (!options.quiet && r.time >= next_progress) {
       // Simulated (or real) time, the object angle in degrees as the keys and the summary
@@ -174,9 +183,13 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
     plans_csv << p.sequence << ',' << p.start_time << ',' << p.ready_time << ','
               << p.release_time << ',' << p.optimization_seconds << ',' << p.cost << ','
               << detail::outcome_name(p.outcome) << '\n';
+    plans_file.check();
   };
 
-  RunRecord record = run_task(task, solver, runtime_config, options.realtime, observer);
+  const StopSignals stop;
+  runtime::RuntimeConfig config = runtime_config;
+  config.stop_requested = [] { return StopSignals::requested(); };
+  RunRecord record = run_task(task, solver, config, options.realtime, observer);
   csv_file.finish();
   plans_file.finish();
   nlohmann::json meta = meta_geometry;
@@ -196,6 +209,9 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
   meta["run"]["friction_updates"] = nlohmann::json::array();
   for (const auto& [t, f] : record.friction_updates) {
     meta["run"]["friction_updates"].push_back({{"time", t}, {"friction", f}});
+  }
+  if (summary.stopped) {
+    meta["interrupted"] = {{"signal", StopSignals::name()}, {"time", summary.end_time}};
   }
   if (options.realtime) {
     meta["run"]["control_periods"] = summary.control_periods;
@@ -223,6 +239,16 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
     std::printf("  real time: %s; %d controller periods, %d overran (%.1f %%), %d skipped\n",
                 summary.scheduling.c_str(), summary.control_periods, summary.control_overruns,
                 100.0 * summary.control_overruns / periods, summary.control_skipped);
+  }
+  if (summary.stopped) {
+    char when[64];
+    std::snprintf(when, sizeof when, "%.2f", summary.end_time);
+    const std::string what = "interrupted by " + StopSignals::name() + " at t = " + when +
+                             " s: the log, the plans and the meta file hold the run so far "
+                             "(\"interrupted\" in " +
+                             detail::sibling(options.output, "_meta.json") +
+                             "); the criteria were not judged";
+    throw Interrupted(StopSignals::signal(), what);
   }
   return record;
 }

@@ -27,6 +27,51 @@ struct SolverLimits {
   static constexpr double rollout_steps = 1e7;
 };
 
+/// Upper bounds of the run's rates and of its simulation work, far above any sane setting (the
+/// paper: a 1 kHz plant, one Bullet step per controller period, 52800 Bullet steps per plan).
+/// Beyond them a run makes no visible progress for hours (a plant at 1e9 Hz, 1e9 substeps): a
+/// typo, refused before the run instead of a process that looks hung.
+struct RunLimits {
+  /// rates.plant [Hz]: a Bullet step of 10 us; its contact solver is not meant for less.
+  static constexpr double plant_rate = 1e5;
+  /// physics.substeps, Bullet steps per controller period.
+  static constexpr int physics_substeps = 1000;
+  /// The plant's ticks over the whole run (task.duration x rates.plant): 1e9 is the longest
+  /// run (max_run_duration) at the paper's 1 kHz, hours of computing at a microsecond a step.
+  static constexpr double plant_ticks = 1e9;
+  /// Bullet steps one plan simulates: rollouts x iterations x steps x the controller periods
+  /// in a planner step x physics.substeps. At a microsecond or more each, 1e7 is seconds per
+  /// plan, where a plan is due every 0.1 s.
+  static constexpr double steps_per_plan = 1e7;
+};
+
+/// Throws ConfigError when the run's work exceeds RunLimits: the plant's ticks over the run, or
+/// the Bullet steps of one plan (`physics_substeps` per controller period in the rollouts).
+inline void check_run_work(const SolverConfig& s, const runtime::RuntimeConfig& r,
+                           int physics_substeps) {
+  const double plant_ticks = r.duration * r.rates.plant;
+  if (!(plant_ticks <= RunLimits::plant_ticks)) {
+    std::ostringstream m;
+    m << "task.duration x rates.plant = " << r.duration << " s x " << r.rates.plant
+      << " Hz = " << plant_ticks << " plant steps (it should be at most " << RunLimits::plant_ticks
+      << ": a shorter run or a slower plant)";
+    throw ConfigError(m.str());
+  }
+  const double periods_per_step = std::ceil(s.dt * r.rates.controller - 1e-9);
+  const double per_plan = static_cast<double>(s.rollouts) * s.iterations * s.steps *
+                          std::max(1.0, periods_per_step) * physics_substeps;
+  if (!(per_plan <= RunLimits::steps_per_plan)) {
+    std::ostringstream m;
+    m << "solver.rollouts x solver.iterations x solver.steps x (solver.dt x rates.controller) x "
+         "physics.substeps = "
+      << s.rollouts << " x " << s.iterations << " x " << s.steps << " x " << periods_per_step
+      << " x " << physics_substeps << " = " << per_plan
+      << " Bullet steps per plan (it should be at most " << RunLimits::steps_per_plan
+      << ", seconds of computing for a plan due every release period)";
+    throw ConfigError(m.str());
+  }
+}
+
 /// Longest run the examples accept for task.duration [s] (about 11.6 days): the runtime counts
 /// plant ticks in 64 bits, and a run this long is a typo rather than an experiment.
 inline constexpr double max_run_duration = 1e6;
@@ -51,7 +96,9 @@ inline SolverConfig read_solver(Config& c, double linear_bound, double angular_b
       << " rollout-steps)";
     throw ConfigError(m.str());
   }
-  s.dt = c.get<double>("solver.dt", 0.015, positive());
+  // A planner step of more than a second is no plan for a 10 Hz release (and a dt of 1e6 s is
+  // a typo whose one plan the runtime rejects).
+  s.dt = c.get<double>("solver.dt", 0.015, {0.0, 1.0, true});
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   s.threads = c.get<int>("solver.threads", std::min(cores, SolverLimits::threads),
                          between(1, SolverLimits::threads));
@@ -82,7 +129,7 @@ inline runtime::RuntimeConfig read_runtime(Config& c, bool realtime = false) {
   runtime::RuntimeConfig r;
   r.rates.release = c.get<double>("rates.release", 10.0, positive());
   r.rates.controller = c.get<double>("rates.controller", 250.0, positive());
-  r.rates.plant = c.get<double>("rates.plant", 1000.0, positive());
+  r.rates.plant = c.get<double>("rates.plant", 1000.0, {0.0, RunLimits::plant_rate, true});
   const std::string latency = c.get_choice("latency.model", realtime ? "measured" : "fixed",
                                            {"fixed", "measured"});
   r.latency = latency == "fixed" ? runtime::Latency::fixed : runtime::Latency::measured;

@@ -15,9 +15,11 @@
 #include "amppi/lie/so3.hpp"
 #include "amppi/models/free_flight.hpp"
 #include "amppi/models/free_flight_cost.hpp"
+#include "checked_file.hpp"
 #include "cli.hpp"
 #include "config.hpp"
 #include "settings.hpp"
+#include "stop_signals.hpp"
 
 namespace {
 
@@ -51,7 +53,8 @@ int run(int argc, char** argv) {
   amppi::SolverConfig solver_config = amppi::examples::read_solver(config, 2.0, 3.0);
   amppi::FreeFlightParams params;
   params.controller_substeps =
-      config.get<int>("model.controller_substeps", 4, amppi::examples::at_least(1));
+      config.get<int>("model.controller_substeps", 4,
+                      amppi::examples::between(1, amppi::examples::RunLimits::physics_substeps));
   const Matrix3d goal_attitude = amppi::so3::exp(Vector3d(0.0, 0.0, goal_yaw_deg * M_PI / 180.0));
   FreeFlightCost cost(goal, goal_attitude);
   cost.pose().position_weight = config.get<double>("cost.Q_pos", 20.0);
@@ -65,21 +68,20 @@ int run(int argc, char** argv) {
   plant.reset(x0);
   amppi::Solver<FreeFlightModel, FreeFlightCost> solver(plant, cost, solver_config);
 
-  std::ofstream log(options.output);
-  if (!log) {
-    std::fprintf(stderr, "%s: cannot write %s\n", argv[0], options.output.c_str());
-    return 2;
-  }
+  amppi::examples::CheckedFile log_file(options.output);
+  std::ofstream& log = log_file.stream();
   log << "time,x,y,z,qw,qx,qy,qz,ref_x,ref_y,ref_z,ref_qw,ref_qx,ref_qy,ref_qz,"
          "position_error,attitude_error_deg,cost";
   for (const auto name : FreeFlightCost::names) log << ",cost_" << name;
   log << ",optimization_s\n";
-  log.precision(9);
+  log_file.flush_and_check();  // an output that takes no data fails now, not after the run
 
   const double dt = solver_config.dt;
   const int steps = static_cast<int>(std::lround(duration / dt));
   double arrival = -1.0;  // first time inside the tolerance, reset whenever it leaves
   double position_error = 0.0, attitude_error_deg = 0.0;
+  const amppi::examples::StopSignals stop;
+  double stopped_at = -1.0;  // SIGINT or SIGTERM: the time of the last row written
   for (int i = 0; i <= steps; ++i) {
     const double t = i * dt;
     const FreeFlightState& x = plant.state();
@@ -110,6 +112,11 @@ int run(int argc, char** argv) {
         << cost.stage(x, a_r, t);
     for (const double v : terms) log << ',' << v;
     log << ',' << optimization_s << '\n';
+    log_file.check();
+    if (stop.requested()) {
+      stopped_at = t;
+      break;
+    }
     if (!options.quiet && i % 66 == 0) {
       std::printf("t = %5.2f s  position error %.4f m  attitude error %6.2f deg\n", t,
                   position_error, attitude_error_deg);
@@ -117,6 +124,14 @@ int run(int argc, char** argv) {
     if (i < steps) plant.step(a_r, dt);
   }
 
+  log_file.finish();
+  if (stopped_at >= 0.0) {
+    char what[120];
+    std::snprintf(what, sizeof what, " at t = %.2f s: ", stopped_at);
+    throw amppi::examples::Interrupted(
+        stop.signal(), "interrupted by " + stop.name() + what + "the log " + options.output +
+                           " holds the run so far; the criterion was not judged");
+  }
   char detail[200];
   std::snprintf(detail, sizeof detail, "at t = %.2f s: %.4f m (< %.3f), %.3f deg (< %.1f); %s",
                 duration, position_error, position_tolerance, attitude_error_deg,

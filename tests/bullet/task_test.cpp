@@ -2,6 +2,7 @@
 // waypoints from the object's geometry, follow their settings, refuse bad settings naming the
 // field, judge a run by criteria that say why, and run end to end through run_task.
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -365,6 +366,112 @@ TEST(ValveTask, StartFollowsTheWheelAndTheReferenceReachesTheCost) {
                               interaction);
             }).find("q_v"),
             std::string::npos);
+}
+
+TEST(Tasks, SettingsTheRunCannotUseAreRefusedNamingTheField) {
+  // A NaN free-flight weight made every rollout's cost NaN and every plan rejected.
+  DoorTaskSettings door;
+  door.free_flight.q_pos = std::nan("");
+  EXPECT_NE(message_of([&] { make_door_task(DoorWorldParams{}, door); })
+                .find("FreeFlightWeights: q_pos = nan"),
+            std::string::npos);
+  ValveTaskSettings valve;
+  valve.free_flight.terminal = -1.0;
+  EXPECT_NE(message_of([&] { make_valve_task(ValveWorldParams{}, valve, [](double, const InteractionState&) { return 0.0; }, {}); })
+                .find("FreeFlightWeights: terminal = -1"),
+            std::string::npos);
+  // The insertion point lies inside the wheel and near its plane.
+  ValveTaskSettings outside;
+  outside.approach_from = ValveTaskSettings::ApproachFrom::above;
+  outside.insert_radius = 5.0;
+  EXPECT_NE(message_of([&] { make_valve_task(ValveWorldParams{}, outside, [](double, const InteractionState&) { return 0.0; }, {}); })
+                .find("insert_radius = 5 (it should be between the hub and the rim"),
+            std::string::npos);
+  ValveTaskSettings deep;
+  deep.insert_depth = 1e9;
+  EXPECT_NE(message_of([&] { make_valve_task(ValveWorldParams{}, deep, [](double, const InteractionState&) { return 0.0; }, {}); })
+                .find("insert_depth = 1e+09"),
+            std::string::npos);
+  // Sizes beyond any body the worlds are meant for.
+  DoorWorldParams huge;
+  huge.object.width = 1e300;
+  EXPECT_NE(message_of([&] { make_door_task(huge, DoorTaskSettings{}); })
+                .find("DoorParams: width = 1e+300 (it should be > 0 and at most 100 m)"),
+            std::string::npos);
+  ValveWorldParams far;
+  far.object.centre = Eigen::Vector3d(1e9, 0.0, 1.0);
+  EXPECT_NE(message_of([&] { far.validate(); }).find("ValveParams: centre"), std::string::npos);
+}
+
+TEST(ResistanceEstimator, LimitsMustBeOrderedNumbersOrInfinite) {
+  const Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_NO_THROW(ResistanceEstimator(axis, 0.2, {-inf, inf}));
+  EXPECT_NO_THROW(ResistanceEstimator(axis, 0.2, {0.0, 1.5}));
+  EXPECT_NE(message_of([&] { ResistanceEstimator(axis, 0.2, {1.5, 0.0}); })
+                .find("ResistanceEstimator: limits = [1.5, 0]"),
+            std::string::npos);
+  EXPECT_NE(message_of([&] { ResistanceEstimator(axis, 0.2, {std::nan(""), 1.0}); })
+                .find("ResistanceEstimator: limits = [nan, 1]"),
+            std::string::npos);
+}
+
+TEST(RunTask, AnEmptyCostForModeIsRefusedNamingIt) {
+  DoorTask door = make_door_task(DoorWorldParams{});
+  door.task.cost_for_mode = nullptr;
+  SolverConfig solver = task_solver_config(2.0, 3.0);
+  runtime::RuntimeConfig rt;
+  rt.duration = 0.1;
+  EXPECT_NE(message_of([&] { run_task(door.task, solver, rt); }).find("cost_for_mode is empty"),
+            std::string::npos);
+}
+
+TEST(RunTask, APlannerStepLongerThanAReleasePeriodIsRefused) {
+  DoorTask door = make_door_task(DoorWorldParams{});
+  SolverConfig solver = task_solver_config(2.0, 3.0);
+  solver.dt = 0.2;  // 10 Hz releases: 0.1 s apart
+  runtime::RuntimeConfig rt;
+  rt.duration = 0.5;
+  EXPECT_NE(message_of([&] { run_task(door.task, solver, rt); })
+                .find("planner dt = 0.2 s (it should be at most the release period, 0.1 s)"),
+            std::string::npos);
+}
+
+TEST(RunTask, AStopRequestEndsTheRunAfterAWholePeriod) {
+  // stop_requested is polled after each controller period: the run ends there, every period
+  // it ran recorded, and the summary says it was stopped.
+  DoorTask door = make_door_task(DoorWorldParams{});
+  SolverConfig solver = task_solver_config(2.0, 3.0);
+  solver.iterations = 1;
+  runtime::RuntimeConfig rt;
+  rt.duration = 5.0;
+  int polls = 0;
+  rt.stop_requested = [&] { return ++polls == 30; };
+  const TaskRun run = run_task(door.task, solver, rt);
+  EXPECT_TRUE(run.summary.stopped);
+  EXPECT_EQ(polls, 30);
+  ASSERT_EQ(run.samples.size(), 30u);
+  EXPECT_NEAR(run.summary.end_time, 29 * 0.004, 1e-9);
+  EXPECT_DOUBLE_EQ(run.samples.back().time, run.summary.end_time);
+  // Without a request the same run goes to its duration.
+  runtime::RuntimeConfig whole;
+  whole.duration = 0.2;
+  const TaskRun full = run_task(door.task, solver, whole);
+  EXPECT_FALSE(full.summary.stopped);
+  EXPECT_NEAR(full.summary.end_time, 0.2, 1e-9);
+}
+
+TEST(DoorTask, ANonFiniteMeasureIsAFailureNeverAPass) {
+  DoorTask door = make_door_task(DoorWorldParams{});
+  door.task.modes.update(door.task.start, 0.0);
+  TaskRun run;
+  TaskSample sample;
+  sample.state = door.task.start;
+  sample.state.end_effector = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  run.samples.push_back(sample);
+  const auto criteria = door_criteria(door, run);
+  ASSERT_EQ(criteria.size(), 3u);
+  EXPECT_FALSE(criteria[2].passed) << criteria[2].detail;
 }
 
 }  // namespace

@@ -52,3 +52,16 @@ if(SYSTEM_PYTHON3 AND amppi_no_matplotlib EQUAL 0)
 else()
   message(STATUS "amppi: no /usr/bin/python3 with matplotlib; examples_plot_timing is not a test")
 endif()
+
+# The examples under misuse (issue 30): SIGINT and SIGTERM end a run with whole rows, its plans
+# and a meta file marked as interrupted (exit 130 / 143), on either clock; an output that takes
+# no data fails before the run; settings no machine can run are refused naming the key; no
+# escape sequence from a configuration reaches the terminal. A few seconds to a minute each.
+if(SYSTEM_PYTHON3 AND TARGET amppi_door AND TARGET amppi_valve AND TARGET amppi_free_flight)
+  foreach(case signal_simulated signal_realtime signal_free_flight output huge_values escapes)
+    add_test(NAME examples_robustness_${case}
+      COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/robustness_test.py ${case}
+              ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/robustness_${case})
+    set_tests_properties(examples_robustness_${case} PROPERTIES TIMEOUT 600 LABELS robustness)
+  endforeach()
+endif()

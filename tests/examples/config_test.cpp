@@ -4,10 +4,12 @@
 #include "cli.hpp"
 #include "config.hpp"
 #include "settings.hpp"
+#include "stop_signals.hpp"
 #include "amppi/tasks/task_defaults.hpp"
 
 #include <gtest/gtest.h>
 
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -382,6 +384,83 @@ TEST(CheckedFile, EveryFailureNamesTheFile) {
     EXPECT_THROW(full.finish(), ConfigError);
   }
   std::filesystem::remove_all(folder.parent_path());
+}
+
+TEST(CheckedFile, AnOutputThatTakesNoDataFailsBeforeTheRun) {
+  // /dev/full opens but takes nothing: the header's flush finds it, before any run time is
+  // spent, and check() finds a lost write as soon as the stream does.
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this machine";
+  CheckedFile full("/dev/full");
+  full.stream() << "time,x\n";
+  try {
+    full.flush_and_check();
+    FAIL() << "no throw";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/full: writing the file failed (No space left"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(full.check(), ConfigError);
+}
+
+TEST(Report, NoCriteriaIsNoSuccess) {
+  EXPECT_EQ(report("x", std::vector<Criterion>{}), 1);
+  EXPECT_EQ(report("x", std::vector<Criterion>{{"a", true, "ok"}}), 0);
+  EXPECT_EQ(report("x", std::vector<Criterion>{{"a", true, "ok"}, {"b", false, "no"}}), 1);
+}
+
+TEST(Printable, ControlCharactersAreEscapedAndTextIsKept) {
+  EXPECT_EQ(printable("door.width = 0.3"), "door.width = 0.3");
+  EXPECT_EQ(printable("a\x1b[2Jb"), "a\\x1b[2Jb");
+  EXPECT_EQ(printable("line\nnext\ttab\r\x7f"), "line\\nnext\\ttab\\x0d\\x7f");
+  EXPECT_EQ(printable("\xc2\x9b" "31m"), "\\u009b31m");  // C1 CSI in UTF-8
+  EXPECT_EQ(printable("\xc3\xa9t\xc3\xa9"), "\xc3\xa9t\xc3\xa9");  // other UTF-8 is kept
+  EXPECT_EQ(printable(std::string("nul\0end", 7)), "nul\\x00end");
+}
+
+TEST(GuardedMain, AnInterruptedRunExitsAsTheSignalWould) {
+  EXPECT_EQ(guarded_main("p", []() -> int { throw Interrupted(SIGINT, "interrupted"); }), 130);
+  EXPECT_EQ(guarded_main("p", []() -> int { throw Interrupted(SIGTERM, "interrupted"); }), 143);
+}
+
+TEST(StopSignals, ASignalIsAFlagWhileOneExistsAndTheSecondEndsTheProcess) {
+  {
+    const StopSignals stop;
+    EXPECT_FALSE(StopSignals::requested());
+    std::raise(SIGTERM);
+    EXPECT_TRUE(StopSignals::requested());
+    EXPECT_EQ(StopSignals::signal(), SIGTERM);
+    EXPECT_EQ(StopSignals::name(), "SIGTERM");
+    // The handler was reset: the next SIGTERM would take the default action.
+    struct sigaction now {};
+    sigaction(SIGTERM, nullptr, &now);
+    EXPECT_EQ(now.sa_handler, SIG_DFL);
+  }
+  // Destroyed, the previous actions are back and a new one starts unset.
+  struct sigaction after {};
+  sigaction(SIGINT, nullptr, &after);
+  EXPECT_EQ(after.sa_handler, SIG_DFL);
+  const StopSignals again;
+  EXPECT_FALSE(StopSignals::requested());
+}
+
+TEST(Settings, RatesSubstepsAndWorkHaveUpperBounds) {
+  Config plant = Config::parse(R"({"rates": {"plant": 1e9}})", "fast.json");
+  EXPECT_MENTIONS(config_error([&] { read_runtime(plant); }), "fast.json: rates.plant = 1000000000.0 (it should be finite, > 0, <= 100000)");
+  Config dt = Config::parse(R"({"solver": {"dt": 1e6}})", "dt.json");
+  EXPECT_MENTIONS(config_error([&] { read_solver(dt, 2.0, 3.0); }), "dt.json: solver.dt = 1000000.0 (it should be finite, > 0, <= 1)");
+  // Within each key's bounds, the run's work as a whole is bounded too.
+  Config defaults = Config::parse("{}");
+  const SolverConfig solver = read_solver(defaults, 2.0, 3.0);
+  runtime::RuntimeConfig rt = read_runtime(defaults);
+  rt.duration = 40.0;
+  EXPECT_NO_THROW(check_run_work(solver, rt, 1));
+  EXPECT_MENTIONS(config_error([&] { check_run_work(solver, rt, 1000); }),
+                  "Bullet steps per plan");
+  rt.duration = 1e6;
+  rt.rates.plant = 1e4;
+  EXPECT_MENTIONS(config_error([&] { check_run_work(solver, rt, 1); }),
+                  "task.duration x rates.plant");
 }
 
 }  // namespace

@@ -26,11 +26,11 @@ struct AerialManipulatorGeometry {
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
     const char* owner = "AerialManipulatorGeometry";
-    detail::require_positive(owner, "body_radius", body_radius);
-    detail::require_positive(owner, "body_height", body_height);
-    detail::require_positive(owner, "rod_length", rod_length);
-    detail::require_positive(owner, "hook_length", hook_length);
-    detail::require_positive(owner, "rod_radius", rod_radius);
+    detail::require_size(owner, "body_radius", body_radius);
+    detail::require_size(owner, "body_height", body_height);
+    detail::require_size(owner, "rod_length", rod_length);
+    detail::require_size(owner, "hook_length", hook_length);
+    detail::require_size(owner, "rod_radius", rod_radius);
     if (!(rod_length > body_radius + 2.0 * rod_radius)) {
       detail::fail_parameter(owner, "rod_length", detail::to_text(rod_length),
                              "greater than body_radius + 2 rod_radius = " +

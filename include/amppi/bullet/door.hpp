@@ -67,19 +67,19 @@ struct DoorParams {
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
     const char* owner = "DoorParams";
-    detail::require_finite(owner, "hinge_position", hinge_position);
+    detail::require_placement(owner, "hinge_position", hinge_position);
     if (!std::isfinite(heading)) {
       detail::fail_parameter(owner, "heading", detail::to_text(heading), "finite");
     }
-    detail::require_positive(owner, "width", width);
-    detail::require_positive(owner, "height", height);
-    detail::require_positive(owner, "thickness", thickness);
-    detail::require_positive(owner, "mass", mass);
-    detail::require_positive(owner, "handle_length", handle_length);
-    detail::require_positive(owner, "handle_standoff", handle_standoff);
-    detail::require_positive(owner, "handle_radius", handle_radius);
-    detail::require_positive(owner, "handle_leg_radius", handle_leg_radius);
-    detail::require_positive(owner, "handle_edge_offset", handle_edge_offset);
+    detail::require_size(owner, "width", width);
+    detail::require_size(owner, "height", height);
+    detail::require_size(owner, "thickness", thickness);
+    detail::require_mass(owner, "mass", mass);
+    detail::require_size(owner, "handle_length", handle_length);
+    detail::require_size(owner, "handle_standoff", handle_standoff);
+    detail::require_size(owner, "handle_radius", handle_radius);
+    detail::require_size(owner, "handle_leg_radius", handle_leg_radius);
+    detail::require_size(owner, "handle_edge_offset", handle_edge_offset);
     detail::require_positive(owner, "max_angle", max_angle);
     bullet_detail::require_non_negative(owner, "gap_reach", gap_reach);
     bullet_detail::require_non_negative(owner, "hinge_friction", hinge_friction);

@@ -40,16 +40,16 @@ struct ValveParams {
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
     const char* owner = "ValveParams";
-    detail::require_finite(owner, "centre", centre);
+    detail::require_placement(owner, "centre", centre);
     if (!std::isfinite(heading)) {
       detail::fail_parameter(owner, "heading", detail::to_text(heading), "finite");
     }
-    detail::require_positive(owner, "rim_radius", rim_radius);
-    detail::require_positive(owner, "rim_section_radius", rim_section_radius);
-    detail::require_positive(owner, "spoke_radius", spoke_radius);
-    detail::require_positive(owner, "hub_radius", hub_radius);
-    detail::require_positive(owner, "hub_height", hub_height);
-    detail::require_positive(owner, "mass", mass);
+    detail::require_size(owner, "rim_radius", rim_radius);
+    detail::require_size(owner, "rim_section_radius", rim_section_radius);
+    detail::require_size(owner, "spoke_radius", spoke_radius);
+    detail::require_size(owner, "hub_radius", hub_radius);
+    detail::require_size(owner, "hub_height", hub_height);
+    detail::require_mass(owner, "mass", mass);
     bullet_detail::require_non_negative(owner, "friction", friction);
     bullet_detail::require_non_negative(owner, "damping", damping);
     if (spokes < 3 || spokes > 6) {

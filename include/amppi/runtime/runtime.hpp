@@ -96,6 +96,11 @@ struct RuntimeConfig {
   /// Forces on the end-effector; overlapping ones add up.
   std::vector<Disturbance> disturbances;
   bool stop_when_done = true;  ///< end the run when the mode machine reaches Mode::done
+  /// Polled once per controller period, after it ran: true ends the run there, as the end of
+  /// its duration would (RunSummary::stopped says so), so that what was recorded is whole.
+  /// For a request from outside the loop, such as a signal handler's flag (the examples stop
+  /// on SIGINT and SIGTERM this way); empty: the run ends only by its duration or its modes.
+  std::function<bool()> stop_requested;
   /// Simulated clock: if set, the latency of plan `sequence` is latency_function(sequence,
   /// measured seconds), whatever `latency` says (to stage a late optimization, say).
   std::function<double(std::uint64_t sequence, double measured_seconds)> latency_function;
@@ -244,6 +249,8 @@ struct RunSummary {
   /// Real time: the scheduling obtained (RuntimeConfig::scheduling), e.g. "controller
   /// SCHED_FIFO 50" or "planner threads at nice +10 (SCHED_FIFO: Operation not permitted)".
   std::string scheduling;
+  /// The run was ended early by RuntimeConfig::stop_requested, after the period at end_time.
+  bool stopped = false;
 };
 
 /// The cascade of Fig. 2 over a planner model M (whose state holds x_r), a cost C, and a plant
@@ -273,7 +280,7 @@ class Runtime {
   std::function<void(const ReleaseRecord&)> on_release;
 
   /// Throws std::invalid_argument for a bad configuration, a planner dt that is not a whole
-  /// number of plant ticks, or (Latency::fixed) a latency whose plans could not cover their
+  /// number of plant ticks or is longer than the release period, or (Latency::fixed) a latency whose plans could not cover their
   /// release: latency_margin x fixed_latency plus two release periods must fit in the
   /// planner's horizon steps x dt.
   Runtime(Planner<M, C>& planner, P& plant, const ImpedanceController& controller,
@@ -288,6 +295,15 @@ class Runtime {
         noise_(config_.noise_seed) {
     if (!cost_for_mode_) {
       throw std::invalid_argument("amppi::runtime::Runtime: cost_for_mode is empty");
+    }
+    // The planner starts on its dt grid and holds its inputs until a release: a step longer
+    // than a release period could not start between two releases.
+    if (!(planner.dt() <= 1.0 / config_.rates.release + 1e-12)) {
+      std::ostringstream m;
+      m << "amppi::runtime::Runtime: planner dt = " << planner.dt()
+        << " s (it should be at most the release period, " << 1.0 / config_.rates.release
+        << " s)";
+      throw std::invalid_argument(m.str());
     }
     const double needed =
         config_.latency_margin * config_.fixed_latency + 2.0 / config_.rates.release;
@@ -587,6 +603,10 @@ class Runtime {
     if (on_tick) {
       on_tick(TickRecord<State>{t, modes_.mode(), estimate_, estimate_.reference, wrench_,
                                 disturbed_, disturbance_});
+    }
+    if (config_.stop_requested && config_.stop_requested()) {
+      summary_.stopped = true;
+      return false;
     }
     return !(config_.stop_when_done && modes_.mode() == Mode::done);
   }

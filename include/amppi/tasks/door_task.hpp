@@ -107,6 +107,7 @@ struct DoorTaskSettings {
     }
     if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
     if (learn_resistance) learn_resistance->validate();
+    free_flight.validate();
     if (linear_stiffness) detail::require_positive(owner, "linear_stiffness", *linear_stiffness);
     if (linear_damping) detail::require_positive(owner, "linear_damping", *linear_damping);
     if (contact_margin > InteractionState::kClearanceHorizon) {
@@ -318,7 +319,7 @@ inline std::vector<TaskCriterion> door_criteria(const DoorTask& door, const Task
   criteria.push_back(
       {"door opened to >= " +
            std::to_string(static_cast<int>(std::lround(door.success_angle / kDeg))) + " deg",
-       !std::isnan(angle_at_end) && angle_at_end >= door.success_angle, text});
+       std::isfinite(angle_at_end) && angle_at_end >= door.success_angle, text});
   criteria.push_back({"only the hook touched the door", !unwanted,
                       unwanted ? "the platform or rod touched the door (or the AM the floor)"
                                : "no unwanted contact"});
@@ -328,8 +329,9 @@ inline std::vector<TaskCriterion> door_criteria(const DoorTask& door, const Task
   }
   const InteractionState& last = run.samples.back().state;
   const double ee_to_handle = (last.end_effector - last.object_point).norm();
-  const bool clear =
-      !last.hook_contact && !last.unwanted_contact && ee_to_handle > door.clear_distance;
+  // A distance that is not finite (a run that blew up) is never clear.
+  const bool clear = !last.hook_contact && !last.unwanted_contact &&
+                     std::isfinite(ee_to_handle) && ee_to_handle > door.clear_distance;
   std::snprintf(text, sizeof text, "hook %.2f m from the handle at t = %.2f s, %s", ee_to_handle,
                 run.samples.back().time, last.hook_contact ? "in contact" : "no contact");
   criteria.push_back({"AM ends clear of the door", clear, text});

@@ -20,6 +20,15 @@ struct FreeFlightWeights {
   double q_att = 10.0;     ///< Q_att of eq. (17)
   double terminal = 10.0;  ///< eq. (17)'s weight at the horizon's last step
   double q_f = 1.0;        ///< Q_f of eq. (20) (Table II: 0)
+
+  /// Throws std::invalid_argument naming the first weight that is not finite and >= 0 (a NaN
+  /// weight makes every rollout's cost NaN, and the runtime then rejects every plan).
+  void validate() const {
+    for (const auto& [field, value] : {std::pair{"q_pos", q_pos}, std::pair{"q_att", q_att},
+                                       std::pair{"terminal", terminal}, std::pair{"q_f", q_f}}) {
+      detail::require_non_negative("FreeFlightWeights", field, value);
+    }
+  }
 };
 
 /// `interaction` (a TermCost with pose, force, floor and contact terms: DoorCost, ValveCost)

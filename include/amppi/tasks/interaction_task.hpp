@@ -86,14 +86,25 @@ struct TaskObserver {
   std::function<void(const runtime::PlanRecord&)> on_plan;
 };
 
-/// Runs `task` to the end of config.duration (or to Mode::done with config.stop_when_done):
+/// Runs `task` to the end of config.duration (or to Mode::done with config.stop_when_done, or
+/// config.stop_requested):
 /// on the simulated clock, or on the wall clock with a planner thread when `realtime`. The
-/// task's cost_for_mode and mode machine keep their state afterwards (the transitions).
+/// task's cost_for_mode and mode machine keep their state afterwards (the transitions). Throws
+/// std::invalid_argument for an empty cost_for_mode or object_reference.
 template <class Object, class Cost>
 TaskRun run_task(InteractionTask<Object, Cost>& task, const SolverConfig& solver,
                  const runtime::RuntimeConfig& config, bool realtime = false,
                  const TaskObserver<Cost>& observer = {}) {
   using World = InteractionWorld<Object>;
+  if (!task.cost_for_mode) {
+    throw std::invalid_argument("amppi::run_task: task \"" + task.name +
+                                "\": cost_for_mode is empty (it gives the planner's cost in each "
+                                "mode)");
+  }
+  if (!task.object_reference) {
+    throw std::invalid_argument("amppi::run_task: task \"" + task.name +
+                                "\": object_reference is null");
+  }
   World model(task.world);
   BulletPlant<Object> plant(task.plant.value_or(task.world), task.start);
   // The cost of the current period, for the observer (cost_for_mode may be stateful, so it is

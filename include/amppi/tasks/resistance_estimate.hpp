@@ -91,6 +91,14 @@ class ResistanceEstimator {
     settings_.validate();
     detail::require_finite("ResistanceEstimator", "axis_point", axis_point);
     detail::require_non_negative("ResistanceEstimator", "friction", friction);
+    // Infinite limits are a joint without stops (a valve); NaN or reversed ones are a mistake.
+    if (std::isnan(limits.first) || std::isnan(limits.second) ||
+        !(limits.first < limits.second)) {
+      detail::fail_parameter("ResistanceEstimator", "limits",
+                             "[" + detail::to_text(limits.first) + ", " +
+                                 detail::to_text(limits.second) + "]",
+                             "lower < upper, each a number or infinite");
+    }
   }
 
   /// The torque about the joint's (vertical) axis that the hook's force on the object applies,

@@ -97,6 +97,7 @@ struct ValveTaskSettings {
     }
     if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
     if (learn_resistance) learn_resistance->validate();
+    free_flight.validate();
     if (insert_radius) detail::require_positive(owner, "insert_radius", *insert_radius);
     for (const auto& [field, value] :
          {std::pair{"hook_height", hook_height}, std::pair{"insert_depth", insert_depth}}) {
@@ -190,6 +191,18 @@ inline ValveTask make_valve_task(ValveWorldParams world, const ValveTaskSettings
   // spoke 0, insert_radius from the hub, and leaves the same way.
   ValveWorld probe(world);
   const double insert_radius = s.insert_radius.value_or(0.5 * (v.hub_radius + v.rim_radius));
+  // The insertion point lies inside the wheel, between the hub and the rim, and near its plane:
+  // elsewhere the approach from above ends beside the wheel or far above or below it.
+  if (!(insert_radius > v.hub_radius && insert_radius < v.rim_radius)) {
+    detail::fail_parameter("ValveTaskSettings", "insert_radius", detail::to_text(insert_radius),
+                           "between the hub and the rim, in (" + detail::to_text(v.hub_radius) +
+                               ", " + detail::to_text(v.rim_radius) + ") m");
+  }
+  if (!(std::abs(s.insert_depth) <= v.rim_radius)) {
+    detail::fail_parameter("ValveTaskSettings", "insert_depth", detail::to_text(s.insert_depth),
+                           "within the rim's radius of the wheel's plane, |insert_depth| <= " +
+                               detail::to_text(v.rim_radius) + " m");
+  }
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   const InteractionState level = probe.hover_state(0.0);  // level, rod along x_V
   const auto hook_at = [&](const Eigen::Vector3d& tip) {
