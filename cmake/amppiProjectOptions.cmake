@@ -37,3 +37,40 @@ function(amppi_add_benchmark)
   # benchmarks/support: what several benchmarks share (interleaved.hpp).
   target_include_directories(${arg_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/benchmarks/support)
 endfunction()
+
+# A group of tests whose dependency is missing must not vanish from a green ctest run: with
+# AMPPI_REQUIRE_ALL_TESTS (on in the release preset, the README's test command) it is a
+# configure error naming the dependency and the package that brings it; with it off (an
+# explicit opt-out) the group is left out, named at the end of the configure and by the test
+# amppi_tests_left_out, which ctest reports as skipped.
+option(AMPPI_REQUIRE_ALL_TESTS
+       "Fail the configure when a group of tests lacks its dependency (OFF: leave it out, named)"
+       OFF)
+set_property(GLOBAL PROPERTY amppi_tests_left_out "")
+
+# amppi_missing_test_dependency(TESTS "what is left out" NEEDS "dependency (Debian package)")
+function(amppi_missing_test_dependency)
+  cmake_parse_arguments(arg "" "TESTS;NEEDS" "" ${ARGN})
+  if(AMPPI_REQUIRE_ALL_TESTS)
+    message(FATAL_ERROR "amppi: ${arg_TESTS} need ${arg_NEEDS}, which was not found. "
+            "scripts/install_deps.sh installs it; -DAMPPI_REQUIRE_ALL_TESTS=OFF leaves these "
+            "tests out instead.")
+  endif()
+  message(WARNING "amppi: ${arg_TESTS} left out: no ${arg_NEEDS} (AMPPI_REQUIRE_ALL_TESTS=OFF)")
+  set_property(GLOBAL APPEND PROPERTY amppi_tests_left_out "${arg_TESTS} (no ${arg_NEEDS})")
+endfunction()
+
+# Called once all tests are declared: names what was left out, and makes it a skipped test.
+function(amppi_report_tests_left_out)
+  get_property(left_out GLOBAL PROPERTY amppi_tests_left_out)
+  if(NOT left_out)
+    return()
+  endif()
+  list(JOIN left_out "; " text)
+  message(WARNING "amppi: tests left out (AMPPI_REQUIRE_ALL_TESTS=OFF): ${text}")
+  list(JOIN left_out "\n" lines)
+  set(file ${PROJECT_BINARY_DIR}/amppi_tests_left_out.txt)
+  file(WRITE ${file} "tests left out (AMPPI_REQUIRE_ALL_TESTS=OFF):\n${lines}\n")
+  add_test(NAME amppi_tests_left_out COMMAND sh -c "cat \"$1\"; exit 77" sh ${file})
+  set_tests_properties(amppi_tests_left_out PROPERTIES SKIP_RETURN_CODE 77)
+endfunction()

@@ -1,9 +1,9 @@
 #!/usr/bin/python3
 """Renders the paper's figures from the examples' logs (Debian's python3-matplotlib).
 
-usage: plot.py RESULTS_DIR
+usage: plot.py RESULTS_DIR [--runs NAME,...]
 
-For each run found in RESULTS_DIR (door, valve, valve_disturbance) it reads NAME.csv (one row
+For each run of --runs (default: door,valve,valve_disturbance) it reads NAME.csv (one row
 per logged controller period), NAME_plans.csv (one row per plan) and NAME_meta.json (geometry;
 "clock" and "latency_model" name the run's clock and latency model, "unknown" on the timing
 figure when they are absent) and writes:
@@ -13,6 +13,8 @@ figure when they are absent) and writes:
   valve_disturbance.png  continuous rotation with disturbances (Fig. 8)
   NAME_timing.png        optimization times, applied latencies and times between releases,
                          hook contact shaded, clock and latency model named (Fig. 9)
+A run's missing log, plans or meta file is an error naming it (exit 1), as is a figure that was
+not written: a figure must never vanish quietly.
 """
 import csv
 import json
@@ -198,43 +200,63 @@ def plot_timing(plans, log, meta, out, title):
     plt.close(fig)
 
 
-def main():
-    if len(sys.argv) != 2:
-        print(__doc__)
+RUNS = ("door", "valve", "valve_disturbance")
+
+
+def figures_of(name):
+    """The figures a run's logs give."""
+    main = {"door": ["door_path.png", "door_costs.png"], "valve": ["valve_angle.png"],
+            "valve_disturbance": ["valve_disturbance.png"]}[name]
+    return main + [name + "_timing.png"]
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    runs = list(RUNS)
+    if len(argv) == 3 and argv[1] == "--runs":
+        runs = [r for r in argv[2].split(",") if r]
+        argv = argv[:1]
+    if len(argv) != 1 or not runs or any(r not in RUNS for r in runs):
+        print(__doc__, file=sys.stderr)
         return 2
-    d = sys.argv[1]
+    d = argv[0]
+    missing = [os.path.join(d, name + suffix) for name in runs
+               for suffix in (".csv", "_plans.csv", "_meta.json")
+               if not os.path.isfile(os.path.join(d, name + suffix))]
+    if missing:
+        print("plot.py: missing " + ", ".join(missing) + " (run the examples first: "
+              "scripts/run_examples.sh)", file=sys.stderr)
+        return 1
     made = []
-    for name in ("door", "valve", "valve_disturbance"):
-        path = os.path.join(d, name + ".csv")
-        if not os.path.exists(path):
-            continue
-        log = read_csv(path)
-        plans_path = os.path.join(d, name + "_plans.csv")
-        plans = read_csv(plans_path) if os.path.exists(plans_path) else {}
-        meta_path = os.path.join(d, name + "_meta.json")
-        meta = json.load(open(meta_path)) if os.path.exists(meta_path) else {}
-        if not log:
-            continue
+    for name in runs:
+        log = read_csv(os.path.join(d, name + ".csv"))
+        plans = read_csv(os.path.join(d, name + "_plans.csv"))
+        with open(os.path.join(d, name + "_meta.json"), encoding="utf-8") as f:
+            meta = json.load(f)
+        for path, rows in ((name + ".csv", log), (name + "_plans.csv", plans)):
+            if not rows:
+                print("plot.py: %s has no rows" % os.path.join(d, path), file=sys.stderr)
+                return 1
         if name == "door":
             plot_path(log, meta, os.path.join(d, "door_path.png"))
             plot_costs_and_angle(log, os.path.join(d, "door_costs.png"),
                                  "Door: cost terms and angle (Fig. 6)", True)
-            made += ["door_path.png", "door_costs.png"]
         elif name == "valve":
             plot_angle(log, os.path.join(d, "valve_angle.png"),
                        "Valve: alternating references (Fig. 7)", False)
-            made.append("valve_angle.png")
         else:
             plot_angle(log, os.path.join(d, "valve_disturbance.png"),
                        "Valve: continuous rotation with disturbances (Fig. 8)", True)
-            made.append("valve_disturbance.png")
-        if plans:
-            plot_timing(plans, log, meta, os.path.join(d, name + "_timing.png"),
-                        name + ": optimization and release times (Fig. 9)")
-            made.append(name + "_timing.png")
-    print("plot.py: wrote " + (", ".join(made) if made else "nothing (no logs found)") +
-          " in " + d)
-    return 0 if made else 1
+        plot_timing(plans, log, meta, os.path.join(d, name + "_timing.png"),
+                    name + ": optimization and release times (Fig. 9)")
+        made += figures_of(name)
+    absent = [f for f in made if not os.path.isfile(os.path.join(d, f))
+              or os.path.getsize(os.path.join(d, f)) == 0]
+    if absent:
+        print("plot.py: not written: " + ", ".join(absent), file=sys.stderr)
+        return 1
+    print("plot.py: wrote " + ", ".join(made) + " in " + d)
+    return 0
 
 
 if __name__ == "__main__":

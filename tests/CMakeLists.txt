@@ -5,3 +5,4 @@ foreach(part core lie control models costs bullet runtime examples experiments d
   endif()
 endforeach()
 add_subdirectory(package)
+amppi_report_tests_left_out()

@@ -1,7 +1,8 @@
 # Tests of the Bullet door and valve worlds (include/amppi/bullet) and of their costs
 # (include/amppi/costs/interaction.hpp).
 if(NOT TARGET amppi::bullet)
-  message(STATUS "amppi: Bullet not found; the tests of amppi::bullet are skipped")
+  amppi_missing_test_dependency(TESTS "the tests of amppi::bullet"
+                                NEEDS "Bullet 3.24, double precision (libbullet-dev)")
   return()
 endif()
 foreach(name conformance door valve tunnelling params interaction_cost solver allocation task)

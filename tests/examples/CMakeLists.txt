@@ -34,8 +34,13 @@ if(SYSTEM_PYTHON3)
         COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/print_config_test.py
                 $<TARGET_FILE:amppi_${example}> ${PROJECT_SOURCE_DIR} ${example})
       set_tests_properties(examples_print_config_${example} PROPERTIES TIMEOUT 300)
+    else()
+      amppi_missing_test_dependency(TESTS "examples_print_config_${example}"
+                                    NEEDS "amppi_${example} (the examples need libbullet-dev)")
     endif()
   endforeach()
+else()
+  amppi_missing_test_dependency(TESTS "examples_print_config_*" NEEDS "/usr/bin/python3 (python3)")
 endif()
 
 # scripts/plot.py's Fig. 9 names its clock and latency model, labels its axes and lines and
@@ -50,7 +55,8 @@ if(SYSTEM_PYTHON3 AND amppi_no_matplotlib EQUAL 0)
     COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plot_timing_test.py ${PROJECT_SOURCE_DIR})
   set_tests_properties(examples_plot_timing PROPERTIES TIMEOUT 120)
 else()
-  message(STATUS "amppi: no /usr/bin/python3 with matplotlib; examples_plot_timing is not a test")
+  amppi_missing_test_dependency(TESTS "examples_plot_timing"
+                                NEEDS "/usr/bin/python3 with matplotlib (python3-matplotlib)")
 endif()
 
 # The examples under misuse (issue 30): SIGINT and SIGTERM end a run with whole rows, its plans
@@ -64,4 +70,7 @@ if(SYSTEM_PYTHON3 AND TARGET amppi_door AND TARGET amppi_valve AND TARGET amppi_
               ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/robustness_${case})
     set_tests_properties(examples_robustness_${case} PROPERTIES TIMEOUT 600 LABELS robustness)
   endforeach()
+else()
+  amppi_missing_test_dependency(TESTS "examples_robustness_*"
+                                NEEDS "/usr/bin/python3 and the examples (python3, libbullet-dev)")
 endif()

@@ -42,6 +42,11 @@ def without_wall_times(log):
                      for line in lines).encode()
 
 
+# Whether the example writes NAME_plans.csv and NAME_meta.json beside its log (the interaction
+# examples do; the free-flight loop has no runtime, so neither).
+RECORDS_ITSELF = {"door": True, "valve": True, "valve_disturbance": True, "free_flight": False}
+
+
 def main():
     binary, source, name = sys.argv[1], pathlib.Path(sys.argv[2]), sys.argv[3]
     update = "--update" in sys.argv[4:]
@@ -75,14 +80,18 @@ def main():
                 sys.exit(f"{name} {' '.join(extra)}: exit {run.returncode}\n{run.stderr}")
             logs[label] = [without_wall_times(out.read_bytes())]
             plans = out.with_name(f"{label}_plans.csv")
-            if plans.exists():
+            if RECORDS_ITSELF[name]:
+                if not plans.exists():
+                    sys.exit(f"{name} {' '.join(extra)}: no {plans.name} beside the log")
                 logs[label].append(without_wall_times(plans.read_bytes()))
         if not logs["defaults"][0]:
             sys.exit(f"{name}: the run wrote an empty log")
         if logs["defaults"] != logs["file"]:
             sys.exit(f"{name}: the run with {shipped.name} differs from the run without it")
         meta_path = pathlib.Path(folder) / "defaults_meta.json"
-        if meta_path.exists():  # the interaction examples record themselves
+        if RECORDS_ITSELF[name]:  # the interaction examples record themselves
+            if not meta_path.exists():
+                sys.exit(f"{name}: no {meta_path.name} beside the log")
             meta = json.loads(meta_path.read_text())
             for field in ("config", "commit", "amppi_version", "solver_seed"):
                 if field not in meta:
@@ -94,8 +103,12 @@ def main():
                                   str(replay_config)], capture_output=True, text=True)
             if run.returncode not in (0, 1):
                 sys.exit(f"{name} --config (from _meta.json): exit {run.returncode}\n{run.stderr}")
-            if without_wall_times(out.read_bytes()) != logs["defaults"][0]:
+            replayed = [without_wall_times(out.read_bytes()),
+                        without_wall_times(out.with_name("replay_plans.csv").read_bytes())]
+            if replayed[0] != logs["defaults"][0]:
                 sys.exit(f"{name}: the run from its own _meta.json differs from the run")
+            if replayed[1] != logs["defaults"][1]:
+                sys.exit(f"{name}: the plans of the run from its own _meta.json differ")
     print(f"{name}: {shipped.name} matches --print-config and runs as the defaults do")
 
 

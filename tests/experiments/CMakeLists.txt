@@ -25,10 +25,16 @@ if(TARGET amppi_door)
   find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
   if(SYSTEM_PYTHON3)
     add_test(NAME experiment_plots
-      COMMAND ${SYSTEM_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/plot.py ${out})
+      COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plot_outputs_test.py
+              ${PROJECT_SOURCE_DIR} ${out})
     set_tests_properties(experiment_plots PROPERTIES FIXTURES_REQUIRED experiment_logs
-      LABELS experiment PASS_REGULAR_EXPRESSION "door_path.png.*door_costs.png")
+      LABELS experiment TIMEOUT 300)
+  else()
+    amppi_missing_test_dependency(TESTS "experiment_plots" NEEDS "/usr/bin/python3 (python3)")
   endif()
+else()
+  amppi_missing_test_dependency(TESTS "the paper's experiments (experiment_*)"
+                                NEEDS "the examples, which need amppi::bullet (libbullet-dev)")
 endif()
 
 # The scenario sweep's smoke run (docs/sweeps.md): one randomized scene of each family of
@@ -40,6 +46,9 @@ if(TARGET amppi_door AND TARGET amppi_valve AND TARGET amppi_valve_disturbance A
     COMMAND ${SYSTEM_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/sweep.py run --count 1 --seed 1
             --jobs 2 --build ${CMAKE_BINARY_DIR} --out ${out}/sweep --min-success 0.8)
   set_tests_properties(sweep_smoke PROPERTIES TIMEOUT 2400 LABELS "sweep" PROCESSORS 2)
+else()
+  amppi_missing_test_dependency(TESTS "sweep_smoke"
+                                NEEDS "/usr/bin/python3 and the examples (python3, libbullet-dev)")
 endif()
 
 # sweep.py's --set: a setting reaches every scene's command line; a key the family draws is

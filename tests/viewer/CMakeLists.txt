@@ -4,7 +4,7 @@
 # (npm ci in viewer/). About 15-60 s each on 2 busy cores.
 find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT SYSTEM_PYTHON3)
-  message(STATUS "amppi: no /usr/bin/python3; the viewer tests are not registered")
+  amppi_missing_test_dependency(TESTS "the viewer tests" NEEDS "/usr/bin/python3 (python3)")
   return()
 endif()
 foreach(case loads old_log snapshot door_pixels bad_log)
