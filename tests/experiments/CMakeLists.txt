@@ -34,25 +34,13 @@ endif()
 # The scenario sweep's smoke run (docs/sweeps.md): one randomized scene of each family of
 # sweeps/families.json (seed 1), two at a time; every scene must reach a verdict and at least
 # 80 % must pass. About 10 min of CPU on 2 cores. The full sweep (20 per family) is the README's
-# command, not a test.
+# command, not a test. --force: each ctest run sweeps again (a rerun would otherwise resume,
+# finding every scene done).
 if(TARGET amppi_door AND TARGET amppi_valve AND TARGET amppi_valve_disturbance AND SYSTEM_PYTHON3)
   add_test(NAME sweep_smoke
     COMMAND ${SYSTEM_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/sweep.py run --count 1 --seed 1
-            --jobs 2 --build ${CMAKE_BINARY_DIR} --out ${out}/sweep --min-success 0.8)
+            --jobs 2 --build ${CMAKE_BINARY_DIR} --out ${out}/sweep --min-success 0.8 --force)
   set_tests_properties(sweep_smoke PROPERTIES TIMEOUT 2400 LABELS "sweep" PROCESSORS 2)
 endif()
 
-# sweep.py's --set: a setting reaches every scene's command line; a key the family draws is
-# refused with a message that names it (no scene is run).
-if(SYSTEM_PYTHON3)
-  add_test(NAME sweep_list_set
-    COMMAND ${SYSTEM_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/sweep.py list --count 2
-            --families door_all,valve_all --set task.resistance_margin=0.5)
-  set_tests_properties(sweep_list_set PROPERTIES LABELS "sweep_script"
-    PASS_REGULAR_EXPRESSION "door_all_001 [^\n]*--set task.resistance_margin=0.5.*valve_all_001 [^\n]*--set task.resistance_margin=0.5")
-  add_test(NAME sweep_list_set_drawn_key
-    COMMAND ${SYSTEM_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/sweep.py list --count 1
-            --families door_all --set door.mass=2)
-  set_tests_properties(sweep_list_set_drawn_key PROPERTIES LABELS "sweep_script"
-    PASS_REGULAR_EXPRESSION "--set door.mass: family door_all draws it")
-endif()
+# sweep.py's own tests (no example run) are in tests/sweep.
