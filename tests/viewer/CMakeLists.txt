@@ -16,3 +16,13 @@ endforeach()
 # The tests share viewer/dist/three-bundle.js, which replay.py may rebuild: one at a time.
 set_tests_properties(viewer_loads viewer_old_log viewer_snapshot viewer_door_pixels
   viewer_bad_log PROPERTIES RESOURCE_LOCK amppi_viewer)
+# replay.py on hostile, damaged and huge input (replay_input_test.py): no Chromium and no npm
+# (a stand-in replaces the three.js bundle), so they run wherever python3 does. fuzz is a
+# seeded property test (1500 logs and meta files from a grammar, about 10 s); decimation
+# writes and reads a 1 000 000-row log (about 70 MB in its work folder, 10-20 s).
+foreach(case errors decimation fuzz)
+  add_test(NAME replay_${case}
+    COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/replay_input_test.py ${case}
+            ${CMAKE_CURRENT_BINARY_DIR}/replay_${case})
+  set_tests_properties(replay_${case} PROPERTIES TIMEOUT 300 LABELS replay)
+endforeach()
