@@ -544,10 +544,10 @@ def _same_file(a, b):
 def write_page(log, out, max_rows=None):
     """Writes the page; returns (problems, columns, modes, decimation), no problems when the
     log is good. Raises LogError when the page cannot be written (or would overwrite the
-    log or its metadata)."""
+    log, its metadata or the viewer's files)."""
     source = os.path.basename(log)
     meta_file = meta_path(log)
-    for given in (log, meta_file):
+    for given in (log, meta_file, TEMPLATE, APP, BUNDLE):
         if os.path.exists(given) and _same_file(out, given):
             raise LogError("%s: the page would overwrite %s; give another -o" %
                            (_clip(out, 200), _clip(given, 200)))

@@ -320,6 +320,16 @@ def case_errors(work):
                         with open(p, "wb") as f:
                             f.write(b)
             check(before == after, "the log or its meta was changed")
+    with section("-o the viewer's app.js"):
+        # A copy stands in for viewer/src/app.js, so that a failure damages nothing.
+        copy = os.path.join(work, "app_copy.js")
+        shutil.copyfile(replay.APP, copy)
+        saved, replay.APP = replay.APP, copy
+        try:
+            expect([log, "-o", copy], 2, ["would overwrite"])
+            check(open(copy).read() == APP, "app.js was overwritten")
+        finally:
+            replay.APP = saved
     # Output errors.
     for out, needle in (("/dev/full", "/dev/full"),
                         (os.path.join(work, "nodir", "x.html"), "nodir"),
