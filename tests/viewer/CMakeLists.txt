@@ -7,7 +7,7 @@ if(NOT SYSTEM_PYTHON3)
   amppi_missing_test_dependency(TESTS "the viewer tests" NEEDS "/usr/bin/python3 (python3)")
   return()
 endif()
-foreach(case loads old_log snapshot door_pixels bad_log)
+foreach(case loads old_log snapshot door_pixels bad_log hostile huge_spokes)
   add_test(NAME viewer_${case}
     COMMAND ${SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.py ${case}
             ${CMAKE_CURRENT_BINARY_DIR}/${case})
@@ -15,7 +15,7 @@ foreach(case loads old_log snapshot door_pixels bad_log)
 endforeach()
 # The tests share viewer/dist/three-bundle.js, which replay.py may rebuild: one at a time.
 set_tests_properties(viewer_loads viewer_old_log viewer_snapshot viewer_door_pixels
-  viewer_bad_log PROPERTIES RESOURCE_LOCK amppi_viewer)
+  viewer_bad_log viewer_hostile viewer_huge_spokes PROPERTIES RESOURCE_LOCK amppi_viewer)
 # replay.py on hostile, damaged and huge input (replay_input_test.py): no Chromium and no npm
 # (a stand-in replaces the three.js bundle), so they run wherever python3 does. fuzz is a
 # seeded property test (1500 logs and meta files from a grammar, about 10 s); decimation

@@ -3,7 +3,7 @@
 
     python3 tests/viewer/viewer_test.py CASE WORKDIR
 
-CASE is one of: loads, old_log, snapshot, door_pixels, bad_log. Exits 0 when the case passes.
+CASE is one of: loads, old_log, snapshot, door_pixels, bad_log, hostile, huge_spokes. Exits 0 when the case passes.
 Python 3 standard library only; the PNGs are decoded here (zlib).
 """
 
@@ -15,6 +15,7 @@ import re
 import struct
 import subprocess
 import sys
+import time
 import zlib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -311,8 +312,106 @@ def case_bad_log(work):
           "Traceback" not in result.stderr, "absent log:\n" + result.stderr)
 
 
+HOSTILE = "<!--<script>@DATA@@APP@@THREE@@TITLE@"
+
+
+def case_hostile(work):
+    """Markup and the template's placeholders in the file name, a cost column, a meta value
+    and a cell: the page comes up ready, or shows its error box, never stays "loading"; a
+    decimated page says so; --snapshots 1e9 renders the last row."""
+    log = os.path.join(work, HOSTILE + ".csv")
+    synth.write(log, synth.door_meta())
+    with open(log) as f:
+        lines = f.read().splitlines()
+    lines[0] = lines[0].replace("cost_pose", "cost_" + HOSTILE)
+    with open(log, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    page = os.path.join(work, "named.html")
+    result = replay_page(log, page)
+    check(result.returncode == 0, "replay.py exited %d:\n%s" % (result.returncode, result.stderr))
+    report, dom, console = dump(page)
+    expect_clean(report, console, "markup in the name and a cost column")
+    text = html.unescape(dom)
+    check("door \u2014 " + HOSTILE + ".csv" in text, "the title does not show the file name")
+    check(">" + HOSTILE + "</td>" in dom.replace("&lt;", "<").replace("&gt;", ">"),
+          "the cost row does not show its name")
+    print("name and cost column %r: ready" % HOSTILE)
+    # A meta value and a cell: the error box names them.
+    for what, options, corrupt, needle in (
+            ("meta", {"meta_overrides": {"hinge_side": HOSTILE}}, None, '"hinge_side"'),
+            ("cell", {}, HOSTILE, '"x"')):
+        log = os.path.join(work, HOSTILE + what + ".csv")
+        synth.write(log, synth.door_meta(), **options)
+        if corrupt:
+            with open(log) as f:
+                lines = f.read().splitlines()
+            fields = lines[7].split(",")
+            fields[lines[0].split(",").index("x")] = corrupt
+            lines[7] = ",".join(fields)
+            with open(log, "w") as f:
+                f.write("\n".join(lines) + "\n")
+        page = os.path.join(work, what + ".html")
+        result = replay_page(log, page)
+        check(result.returncode == 2 and needle in result.stderr,
+              "%s: replay.py exited %d:\n%s" % (what, result.returncode, result.stderr))
+        _page_error(page, needle)
+        check(HOSTILE in html.unescape(dump(page)[1]), what + ": the box does not quote it")
+        print("%s %r: the error box names %s" % (what, HOSTILE, needle))
+    # Decimated: the page says so.
+    log = os.path.join(work, "long.csv")
+    synth.write(log, synth.valve_meta(), rows=400)
+    page = os.path.join(work, "long.html")
+    result = replay_page(log, page, "--max-rows", "50")
+    check(result.returncode == 0 and "decimated" in result.stdout,
+          "replay.py --max-rows 50 on 400 rows:\n%s%s" % (result.stdout, result.stderr))
+    report, dom, console = dump(page)
+    expect_clean(report, console, "decimated page")
+    check(report.get("decimation", {}).get("every") == 8 and
+          "decimated: 1 row in 8 of 400" in dom, "the page does not say it is decimated")
+    print("400 rows, --max-rows 50: the page says \"decimated: 1 row in 8 of 400\"")
+    # A time past the log's end: the last row, said so.
+    folder = os.path.join(work, "shots")
+    result = replay_page(log, None, "--snapshots", "1e9", "--snapshot-dir", folder,
+                         "--window-size", "%d,%d" % SIZE)
+    check(result.returncode == 0, "--snapshots 1e9 exited %d:\n%s" %
+          (result.returncode, result.stderr))
+    check("outside the log" in result.stdout, "no note on 1e9:\n" + result.stdout)
+    png = os.path.join(folder, "long_8.00s.png")
+    check(os.path.exists(png), "no " + png)
+    print("--snapshots 1e9: %s" % os.path.basename(png))
+
+
+def case_huge_spokes(work):
+    """"spokes": 1e9 (or an absurd width) in a meta file, or edited into a page, shows an
+    error instead of freezing the tab (Chromium's virtual time and a timeout bound it)."""
+    log = os.path.join(work, "valve.csv")
+    synth.write(log, synth.valve_meta(4), meta_overrides={"spokes": 1e9})
+    result = replay_page(log)
+    check(result.returncode == 2 and '"spokes"' in result.stderr,
+          "replay.py exited %d:\n%s" % (result.returncode, result.stderr))
+    _page_error(os.path.join(work, "valve.html"), '"spokes"')
+    print("meta spokes 1e9: replay.py exits 2, the page names it")
+    synth.write(log, synth.valve_meta(4))
+    check(replay_page(log).returncode == 0, "replay.py failed on a good valve log")
+    with open(os.path.join(work, "valve.html"), encoding="utf-8") as f:
+        text = f.read()
+    for key, value, needle in (("spokes", "1000000000", '"spokes"'),
+                               ("radius", "1e9", '"radius"'),
+                               ("hub_height", "-1", '"hub_height"')):
+        edited = re.sub(r'"%s":\s*[-0-9.e]+' % key, '"%s": %s' % (key, value), text, count=1)
+        check(edited != text, "could not edit %s in the page" % key)
+        page = os.path.join(work, "edited_%s.html" % key)
+        with open(page, "w", encoding="utf-8") as f:
+            f.write(edited)
+        started = time.time()
+        _page_error(page, needle)
+        print("page edited to %s %s: the page names it (%.0f s)" %
+              (key, value, time.time() - started))
+
+
 CASES = {"loads": case_loads, "old_log": case_old_log, "snapshot": case_snapshot,
-         "door_pixels": case_door_pixels, "bad_log": case_bad_log}
+         "door_pixels": case_door_pixels, "bad_log": case_bad_log, "hostile": case_hostile,
+         "huge_spokes": case_huge_spokes}
 
 
 def main():

@@ -12,6 +12,10 @@
   const report = window.amppiReport;
   const fail = window.amppiFail;
   const started = performance.now();  // navigation start to here: loading and parsing
+  // Bounds of what the page draws, as in scripts/replay.py.
+  const MAX_LENGTH = 100;     // m
+  const MAX_POSITION = 1000;  // m
+  const MAX_SPOKES = 64;
 
   // ---- the data ----
   let data;
@@ -61,22 +65,53 @@
     const g = d.geometry;
     if (!g || (g.object !== 'door' && g.object !== 'valve')) {
       out.push('the metadata names no object ("object": "door" or "valve")');
+      return out;
+    }
+    // What replay.py checks too (a page can be edited by hand): a geometry the scene can be
+    // built from in bounded time and memory, and that the examples would accept.
+    const show = (v) => String(JSON.stringify(v)).slice(0, 60);
+    const number = (v) => typeof v === 'number' && isFinite(v);
+    const check = (obj, key, prefix, ok, what) => {
+      if (!ok(obj[key])) {
+        out.push('the metadata key "' + prefix + key + '" is ' + show(obj[key]) + ', not ' +
+                 what);
+        return false;
+      }
+      return true;
+    };
+    const length = (v) => number(v) && v > 0 && v <= MAX_LENGTH;
+    const offset = (v) => number(v) && v >= 0 && v <= MAX_LENGTH;
+    const point = (v) => Array.isArray(v) && v.length === 3 &&
+      v.every((x) => number(x) && Math.abs(x) <= MAX_POSITION);
+    const lengthText = 'a length in (0, ' + MAX_LENGTH + '] m';
+    const lengths = (obj, keys, prefix) =>
+      keys.map((k) => check(obj, k, prefix, length, lengthText)).every(Boolean);
+    check(g, 'heading', '', number, 'a number');
+    if (g.object === 'door') {
+      check(g, 'hinge', '', point, '[x, y, z] within ' + MAX_POSITION + ' m');
+      lengths(g, ['width', 'height', 'thickness'], '');
+      const h = g.handle;
+      if (!h || typeof h !== 'object') {
+        out.push('the metadata has no "handle"');
+      } else {
+        lengths(h, ['length', 'standoff', 'radius', 'leg_radius', 'edge_offset'], 'handle.');
+        check(h, 'leg_inset', 'handle.', offset, 'a length in [0, ' + MAX_LENGTH + '] m');
+        check(h, 'height', 'handle.', offset, 'a length in [0, ' + MAX_LENGTH + '] m');
+      }
     } else {
-      const need = g.object === 'door'
-        ? ['width', 'height', 'thickness', 'heading']
-        : ['radius', 'rim_section_radius', 'spokes', 'spoke_radius', 'hub_radius',
-           'hub_height', 'heading'];
-      for (const k of need) {
-        if (typeof g[k] !== 'number' || !isFinite(g[k])) {
-          out.push('the metadata key "' + k + '" is not a number');
-        }
-      }
-      const origin = g.object === 'door' ? g.hinge : g.centre;
-      if (!Array.isArray(origin) || origin.length !== 3) {
-        out.push('the metadata key "' + (g.object === 'door' ? 'hinge' : 'centre') +
-                 '" is not [x, y, z]');
-      }
-      if (!g.am || typeof g.am.rod_length !== 'number') out.push('the metadata has no "am"');
+      check(g, 'centre', '', point, '[x, y, z] within ' + MAX_POSITION + ' m');
+      lengths(g, ['radius', 'rim_section_radius', 'spoke_radius', 'hub_radius', 'hub_height'],
+              '');
+      check(g, 'spokes', '', (v) => Number.isInteger(v) && v >= 1 && v <= MAX_SPOKES,
+            'a whole number from 1 to ' + MAX_SPOKES);
+    }
+    if (!g.am || typeof g.am !== 'object') {
+      out.push('the metadata has no "am"');
+    } else if (lengths(g.am, ['body_radius', 'body_height', 'rod_length', 'hook_length',
+                              'rod_radius'], 'am.') &&
+               !(g.am.rod_length > g.am.body_radius + 2 * g.am.rod_radius)) {
+      out.push('the metadata key "am.rod_length" is ' + g.am.rod_length + ', not greater ' +
+               'than am.body_radius + 2 am.rod_radius');
     }
     return out;
   }
@@ -401,7 +436,10 @@
   const deg = (r) => fmt(r * 180 / Math.PI, 1) + '\u00b0';
   el('title').textContent = (g.object === 'door' ? 'door' : 'valve') + ' \u2014 ' +
                             (data.source || 'log');
-  el('geometry-note').textContent = data.geometry_note || '';
+  const dec = data.decimation;
+  el('geometry-note').textContent = (data.geometry_note || '') + (dec && dec.every > 1
+    ? ' \u00b7 decimated: 1 row in ' + dec.every + ' of ' + dec.rows : '');
+  if (dec && dec.every > 1) report.decimation = dec;
   if (Array.isArray(g.defaulted)) {
     el('geometry-note').title = 'the paper\'s values for: ' + g.defaulted.join(', ');
   }
