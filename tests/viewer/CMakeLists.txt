@@ -18,7 +18,7 @@ set_tests_properties(viewer_loads viewer_old_log viewer_snapshot viewer_door_pix
   viewer_bad_log viewer_hostile viewer_huge_spokes PROPERTIES RESOURCE_LOCK amppi_viewer)
 # replay.py on hostile, damaged and huge input (replay_input_test.py): no Chromium and no npm
 # (a stand-in replaces the three.js bundle), so they run wherever python3 does. fuzz is a
-# seeded property test (1500 logs and meta files from a grammar, about 10 s); decimation
+# seeded property test (2000 logs and meta files from a grammar, 3-10 s); decimation
 # writes and reads a 1 000 000-row log (about 70 MB in its work folder, 10-20 s).
 foreach(case errors decimation fuzz)
   add_test(NAME replay_${case}

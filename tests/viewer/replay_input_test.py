@@ -567,6 +567,8 @@ def draw_meta(rng):
                 target = meta["am"]
             if rng.random() < 0.2 and isinstance(meta.get("handle"), dict):
                 target = meta["handle"]
+            if not target:  # an "am" made {} by the last draw
+                continue
             key = rng.choice(list(target))
             target[key] = bad_value(rng)
             valid = False
@@ -701,7 +703,7 @@ def _alarm(signum, frame):
     raise Hang()
 
 
-def case_fuzz(work, seed=20240531, count=1500):
+def case_fuzz(work, seed=20240531, count=2000):
     rng = random.Random(seed)
     signal.signal(signal.SIGALRM, _alarm)
     started = time.time()
@@ -721,10 +723,17 @@ def case_fuzz(work, seed=20240531, count=1500):
             with open(replay.meta_path(log), "wb") as f:
                 f.write(meta if isinstance(meta, bytes) else meta.encode("utf-8"))
         page = os.path.join(folder, "page.html")
+        if rng.random() < 0.05:  # where no page may or can be written
+            page = rng.choice([log, replay.meta_path(log), "/dev/full",
+                               os.path.join(folder, "nodir", "page.html"), folder])
         max_rows = rng.choice([None, None, None, 2, 3, 7, 20])
         where = "seed %d case %d (%r)" % (seed, k, name)
-        signal.alarm(10)
-        try:
+        meta_bytes = None
+        if os.path.exists(replay.meta_path(log)):
+            with open(replay.meta_path(log), "rb") as f:
+                meta_bytes = f.read()
+
+        def one_case():
             if rng.random() < 0.2:
                 tally["main"] += 1
                 argv = [log, "-o", page]
@@ -737,15 +746,15 @@ def case_fuzz(work, seed=20240531, count=1500):
                 if rc == 2:
                     check(err.startswith("replay.py: error: "), "%s: no message: %r" %
                           (where, err))
-                if os.path.exists(page):
+                if os.path.isfile(page) and page not in (log, replay.meta_path(log)):
                     read_page(page)
-                continue
+                return
             try:
                 errors, columns, modes, decimation = write_page(log, page, max_rows)
             except replay.LogError as e:
                 tally["refused"] += 1
                 check(str(e), where + ": an empty LogError")
-                continue
+                return
             except Exception:
                 raise Failure("%s: write_page raised:\n%s" % (where, traceback.format_exc()))
             tally["pages"] += 1
@@ -766,6 +775,15 @@ def case_fuzz(work, seed=20240531, count=1500):
                         check(all(a == b or (math.isnan(a) and math.isnan(b))
                                   for a, b in zip(columns[c], v)) and len(columns[c]) == len(v),
                               "%s: column %r read back differently" % (where, c))
+
+        signal.alarm(10)
+        try:
+            one_case()
+            with open(log, "rb") as f:
+                check(f.read() == log_bytes, where + ": the log was changed")
+            if meta_bytes is not None:
+                with open(replay.meta_path(log), "rb") as f:
+                    check(f.read() == meta_bytes, where + ": the meta file was changed")
         except Hang:
             raise Failure("%s: no answer in 10 s" % where)
         except Failure as e:
