@@ -13,8 +13,11 @@ headless Chromium renders the page at those times from a fixed camera (DIR/STEM_
 --snapshots auto picks the paper's Fig. 4 instants from the log's modes and object angle
 (DIR/STEM_approach.png, _insertion, _pull, _retreat).
 
-A log with missing or malformed columns still gives a page, which shows what is wrong, and the
-command exits 2 naming the column. Python 3 standard library only. See docs/viewer.md.
+A log with missing or malformed columns, or metadata whose geometry the examples would refuse
+or the page cannot draw, still gives a page, which shows what is wrong, and the command exits 2
+naming the column or key; so does any input that cannot be read, never with a traceback. A
+long log is decimated to about MAX_VALUES numbers (or --max-rows rows), read row by row, and
+the page and the command say so. Python 3 standard library only. See docs/viewer.md.
 """
 
 import argparse
