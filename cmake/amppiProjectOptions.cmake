@@ -24,7 +24,11 @@ function(amppi_add_test)
   if(NOT arg_TIMEOUT)
     set(arg_TIMEOUT 600)
   endif()
-  set_tests_properties(${arg_NAME} PROPERTIES TIMEOUT ${arg_TIMEOUT} LABELS "${arg_LABELS}")
+  # A GTEST_SKIP exits 0, which ctest would count as Passed: the pattern GoogleTest prints for
+  # a skipped test makes ctest report it as skipped (Not Run) instead, so a test that could not
+  # check what it is for never reads as a pass.
+  set_tests_properties(${arg_NAME} PROPERTIES TIMEOUT ${arg_TIMEOUT} LABELS "${arg_LABELS}"
+                       SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endfunction()
 
 # amppi_add_benchmark(NAME name SOURCES a.cpp ... [LIBS lib ...])
