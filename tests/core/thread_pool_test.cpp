@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -18,10 +19,26 @@
 #if defined(__linux__)
 #include <pthread.h>
 #include <signal.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <fstream>
 #endif
 
 namespace amppi {
 namespace {
+
+/// Polls `done` (yielding between polls) for up to 30 s; whether it became true. A chunk that
+/// waits for other workers with it fails its test, instead of hanging, if one never runs.
+template <class Done>
+bool yield_until(Done&& done) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > until) return false;
+    std::this_thread::yield();
+  }
+  return true;
+}
 
 TEST(ThreadPool, VisitsEveryIndexOnceWithValidWorkerIds) {
   for (int workers : {1, 2, 7}) {
@@ -107,13 +124,15 @@ TEST(ThreadPool, EveryWorkerStartsWithItsOwnHomeRange) {
       std::vector<std::atomic<int>> first_chunk(static_cast<std::size_t>(workers));
       for (auto& c : first_chunk) c = -1;
       std::atomic<int> started{0};
+      std::atomic<bool> timed_out{false};
       pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) {
         int none = -1;
         if (first_chunk[static_cast<std::size_t>(w)].compare_exchange_strong(none, static_cast<int>(b))) {
           started.fetch_add(1);
-          while (started.load() < workers) std::this_thread::yield();
+          if (!yield_until([&] { return started.load() >= workers; })) timed_out = true;
         }
       });
+      EXPECT_FALSE(timed_out.load()) << workers << " workers: not every worker started within 30 s";
       for (int w = 0; w < workers; ++w) {
         // Home range of worker w: chunks [w n / workers, (w + 1) n / workers).
         EXPECT_EQ(first_chunk[static_cast<std::size_t>(w)].load(),
@@ -133,16 +152,19 @@ TEST(ThreadPool, IdleWorkersTakeWhatIsLeftOfASlowWorkersRange) {
   std::vector<int> owner(n, -1);
   std::atomic<std::size_t> done{0};
   std::array<std::atomic<bool>, 2> started{};
+  std::atomic<bool> timed_out{false};
   pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) {
     owner[b] = w;
-    if (!started[static_cast<std::size_t>(w)].exchange(true)) {
-      while (!(started[0].load() && started[1].load())) std::this_thread::yield();
+    if (!started[static_cast<std::size_t>(w)].exchange(true) &&
+        !yield_until([&] { return started[0].load() && started[1].load(); })) {
+      timed_out = true;
     }
-    if (b == n / 2) {  // worker 1's first chunk: wait for all the others
-      while (done.load() < n - 1) std::this_thread::yield();
+    if (b == n / 2 && !yield_until([&] { return done.load() >= n - 1; })) {
+      timed_out = true;  // worker 1's first chunk: wait for all the others
     }
     done.fetch_add(1);
   });
+  ASSERT_FALSE(timed_out.load()) << "a worker waited 30 s for the other to start or finish";
   EXPECT_EQ(done.load(), n);
   EXPECT_EQ(owner[n / 2], 1);
   for (std::size_t b = 0; b < n / 2; ++b) EXPECT_EQ(owner[b], 0) << b;
@@ -152,29 +174,44 @@ TEST(ThreadPool, IdleWorkersTakeWhatIsLeftOfASlowWorkersRange) {
 #if defined(__linux__)
 // A worker held in a signal handler stands for one the operating system does not run (another
 // process has its core): calls must still finish, every chunk done by the caller, and the held
-// worker must join later calls once it runs again, never running a call that is over.
-// The hold lasts at most 2 s: should the signal come while the worker holds the pool's own
-// mutex (the instant it goes to sleep or wakes), the calls below would wait for it, so the
-// test lets it go and says it could not hold it, rather than hang.
+// worker must join later calls once it runs again. The signal is sent only once the worker is
+// asleep waiting for a call (its thread's state 'S'): it then holds none of the pool's locks,
+// so anything that keeps the calls waiting is the pool waiting for the held worker, which the
+// watchdog reports as a failure after letting the worker go (rather than hang).
 std::atomic<bool> g_hold_worker{false};
 std::atomic<bool> g_worker_held{false};
-std::atomic<bool> g_hold_timed_out{false};
 void hold_in_handler(int) {
   g_worker_held.store(true);
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);
   while (g_hold_worker.load()) {
-    if (std::chrono::steady_clock::now() > until) {
-      g_hold_timed_out.store(true);
-      break;
-    }
   }
   g_worker_held.store(false);
 }
 
+/// The scheduler's state of thread `tid` of this process ('R' running, 'S' asleep in a system
+/// call, ...; '?' if unreadable), from /proc/self/task/<tid>/stat.
+char thread_state(pid_t tid) {
+  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/stat");
+  std::string stat;
+  std::getline(in, stat);
+  const std::size_t name_end = stat.rfind(')');  // the name may hold spaces and parentheses
+  return name_end == std::string::npos || name_end + 2 >= stat.size() ? '?' : stat[name_end + 2];
+}
+
 TEST(ThreadPool, NoCallWaitsForAWorkerThatIsNotRunning) {
+  using namespace std::chrono_literals;
   ThreadPool pool(2);
   std::array<pthread_t, 2> thread{};
-  pool.for_each_worker([&](int w) { thread[static_cast<std::size_t>(w)] = pthread_self(); });
+  std::array<pid_t, 2> tid{};
+  pool.for_each_worker([&](int w) {
+    thread[static_cast<std::size_t>(w)] = pthread_self();
+    tid[static_cast<std::size_t>(w)] = static_cast<pid_t>(syscall(SYS_gettid));
+  });
+  // An idle worker polls for about a millisecond, then sleeps until the next call.
+  const auto asleep_by = std::chrono::steady_clock::now() + 30s;
+  while (thread_state(tid[1]) != 'S' && std::chrono::steady_clock::now() < asleep_by) {
+    std::this_thread::sleep_for(1ms);
+  }
+  ASSERT_EQ(thread_state(tid[1]), 'S') << "the idle worker did not go to sleep within 30 s";
   struct sigaction action {};
   action.sa_handler = hold_in_handler;
   sigemptyset(&action.sa_mask);
@@ -182,43 +219,72 @@ TEST(ThreadPool, NoCallWaitsForAWorkerThatIsNotRunning) {
   ASSERT_EQ(sigaction(SIGUSR1, &action, &previous), 0);
   g_hold_worker.store(true);
   ASSERT_EQ(pthread_kill(thread[1], SIGUSR1), 0);
-  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (!g_worker_held.load() && std::chrono::steady_clock::now() < give_up) {
-    std::this_thread::yield();
+  const auto held_by = std::chrono::steady_clock::now() + 30s;
+  while (!g_worker_held.load() && std::chrono::steady_clock::now() < held_by) {
+    std::this_thread::sleep_for(1ms);
   }
-  if (!g_worker_held.load()) {  // the signal never ran (a sanitizer may defer it), or timed out
+  if (!g_worker_held.load()) {  // nothing the pool did: the signal itself never ran
     g_hold_worker.store(false);
     sigaction(SIGUSR1, &previous, nullptr);
-    GTEST_SKIP() << (g_hold_timed_out.load() ? "the signal came while the worker held the pool's mutex"
-                                             : "the worker could not be held");
+    GTEST_SKIP() << "the signal to hold the worker was not delivered within 30 s";
   }
+  // The calls, each of which takes microseconds, under a watchdog that lets the worker go if
+  // they have not all returned after 20 s (so that a call waiting for it ends, and fails).
   constexpr std::size_t n = 64;
-  for (int call = 0; call < 20; ++call) {
-    std::vector<int> owner(n, -1);
+  constexpr int calls = 20;
+  std::mutex watch;
+  std::condition_variable watch_wake;
+  bool calls_done = false;
+  bool released_by_watchdog = false;
+  std::thread watchdog([&] {
+    std::unique_lock lock(watch);
+    if (!watch_wake.wait_for(lock, 20s, [&] { return calls_done; })) {
+      released_by_watchdog = true;
+      g_hold_worker.store(false);
+    }
+  });
+  std::vector<std::vector<int>> owners(calls, std::vector<int>(n, -1));
+  for (auto& owner : owners) {
     pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) { owner[b] = w; });
-    if (g_hold_timed_out.load()) break;
-    for (std::size_t b = 0; b < n; ++b) ASSERT_EQ(owner[b], 0) << "call " << call << ", chunk " << b;
   }
+  {
+    std::lock_guard lock(watch);
+    calls_done = true;
+  }
+  watch_wake.notify_one();
+  watchdog.join();
   g_hold_worker.store(false);
   while (g_worker_held.load()) std::this_thread::yield();
-  if (g_hold_timed_out.load()) {
-    sigaction(SIGUSR1, &previous, nullptr);
-    GTEST_SKIP() << "the signal came while the worker held the pool's mutex";
-  }
-  // Released, the worker finds the calls it missed over and takes part in the next ones.
-  std::atomic<int> by_worker_1{0};
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (by_worker_1.load() == 0 && std::chrono::steady_clock::now() < deadline) {
-    std::vector<int> count(n, 0);
-    pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) {
-      ++count[b];
-      if (w == 1) by_worker_1.fetch_add(1);
-      std::this_thread::yield();
-    });
-    for (std::size_t b = 0; b < n; ++b) ASSERT_EQ(count[b], 1) << b;
-  }
-  EXPECT_GT(by_worker_1.load(), 0);
   sigaction(SIGUSR1, &previous, nullptr);
+  EXPECT_FALSE(released_by_watchdog)
+      << "parallel_for waited for worker 1, which was not running: " << calls
+      << " calls had not returned after 20 s";
+  for (int call = 0; call < calls; ++call) {
+    const auto& owner = owners[static_cast<std::size_t>(call)];
+    const auto by_caller = std::count(owner.begin(), owner.end(), 0);
+    EXPECT_EQ(by_caller, static_cast<std::ptrdiff_t>(n))
+        << "call " << call << ": only " << by_caller << " of " << n
+        << " chunks done by the caller while worker 1 was held";
+  }
+  // Released, the worker finds the calls it missed over and takes part in the next one: the
+  // caller's first chunk waits for it to run one of its own (30 s at most), so the caller
+  // cannot do them all first.
+  std::mutex m;
+  std::condition_variable worker_ran;
+  bool by_worker_1 = false;
+  std::vector<int> count(n, 0);
+  pool.parallel_for(n, 1, [&](int w, std::size_t b, std::size_t) {
+    ++count[b];
+    std::unique_lock lock(m);
+    if (w == 1) {
+      by_worker_1 = true;
+      worker_ran.notify_all();
+    } else if (b == 0) {
+      worker_ran.wait_for(lock, 30s, [&] { return by_worker_1; });
+    }
+  });
+  EXPECT_TRUE(by_worker_1) << "the released worker took no part in the next call within 30 s";
+  for (std::size_t b = 0; b < n; ++b) EXPECT_EQ(count[b], 1) << b;
 }
 #endif
 
@@ -292,14 +358,19 @@ TEST(ThreadPool, RethrowsABackupTasksException) {
 // let go, must see that it was superseded and have its result dropped. Without backups the call
 // would wait for the stopped worker, which waits for the call: the 60 s way out then fails it.
 // With 3 workers the other one keeps going meanwhile. (A stopper that spun on sched_yield
-// instead got CPU time or not depending on where the kernel placed the threads.)
+// instead got CPU time or not depending on where the kernel placed the threads.) The other
+// workers' first chunks wait until the stopper holds one of its own, so they cannot take them
+// all before it starts; a stopper that starts none within 30 s fails the round.
 TEST(ThreadPool, ABackupFinishesTheChunkOfAWorkerThatStopped) {
+  using namespace std::chrono_literals;
   constexpr std::size_t chunks = 8;
   struct Shared {
     std::atomic<int> stopped_chunk{-1};  // -1 until the stopper stops in a chunk
     std::atomic<bool> returned{false};   // set once the call has returned, under `release`
     std::mutex release;
+    std::condition_variable stopper_started;
     std::condition_variable released;
+    bool stopper_missing = false;  // under `release`: the others stopped waiting for it
     std::atomic<bool> saw_superseded{false};
     std::atomic<bool> gave_up{false};
     std::vector<int> committed_by = std::vector<int>(chunks, -1);
@@ -311,11 +382,11 @@ TEST(ThreadPool, ABackupFinishesTheChunkOfAWorkerThatStopped) {
     void prepare(int, std::size_t) const {}
     void run(int w, std::size_t c, const ChunkRun& run) const {
       if (w != stopper && !run.backup()) {
-        // The other workers' chunks wait until the stopper holds one (or is clearly not
-        // coming), so that they cannot take all the chunks before it starts.
-        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-        while (shared->stopped_chunk.load() < 0 && std::chrono::steady_clock::now() < until) {
-          std::this_thread::yield();
+        std::unique_lock lock(shared->release);
+        if (!shared->stopper_started.wait_for(lock, 30s, [&] {
+              return shared->stopped_chunk.load() >= 0 || shared->stopper_missing;
+            })) {
+          shared->stopper_missing = true;
         }
         return;
       }
@@ -323,8 +394,8 @@ TEST(ThreadPool, ABackupFinishesTheChunkOfAWorkerThatStopped) {
       if (w == stopper &&
           shared->stopped_chunk.compare_exchange_strong(none, static_cast<int>(c))) {
         std::unique_lock lock(shared->release);
-        if (!shared->released.wait_for(lock, std::chrono::seconds(60),
-                                       [&] { return shared->returned.load(); })) {
+        shared->stopper_started.notify_all();
+        if (!shared->released.wait_for(lock, 60s, [&] { return shared->returned.load(); })) {
           shared->gave_up.store(true);
         }
         shared->saw_superseded.store(run.superseded());
@@ -347,13 +418,14 @@ TEST(ThreadPool, ABackupFinishesTheChunkOfAWorkerThatStopped) {
     shared.released.notify_all();
     pool.wait_idle();
     EXPECT_FALSE(shared.gave_up.load()) << "the call waited for the stopped worker";
-    if (shared.stopped_chunk.load() < 0) {
-      GTEST_SKIP() << "the worker did not start a chunk within 10 s";
-    }
-    const auto stopped = static_cast<std::size_t>(shared.stopped_chunk.load());
-    EXPECT_EQ(shared.committed_by[stopped], 0) << "the stopped chunk was not backed up";
-    EXPECT_TRUE(shared.saw_superseded.load());
     for (std::size_t c = 0; c < chunks; ++c) EXPECT_EQ(shared.commits[c].load(), 1) << c;
+    if (shared.stopped_chunk.load() < 0) {
+      ADD_FAILURE() << "worker " << workers - 1 << " started no chunk of its own within 30 s";
+    } else {
+      const auto stopped = static_cast<std::size_t>(shared.stopped_chunk.load());
+      EXPECT_EQ(shared.committed_by[stopped], 0) << "the stopped chunk was not backed up";
+      EXPECT_TRUE(shared.saw_superseded.load());
+    }
     // The pool goes on as before, the stopped worker included.
     CountingTask::Shared counting(1000, workers);
     pool.parallel_for_with_backups(1000, CountingTask{&counting});
