@@ -7,8 +7,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
 #include <limits>
+#include <mutex>
 #include <numbers>
 #include <numeric>
 #include <thread>
@@ -725,23 +727,40 @@ TEST(Solver, StartsTheRolloutsOfASnapshotModelAfterTheHeldStepsToTheBit) {
 }
 
 /// StickyWithSnapshots whose first step on a thread other than `main_thread` after `claimed`
-/// is cleared stops (as a thread the system has descheduled) until `released`, or a 60 s way
-/// out.
+/// is cleared stops (as a thread the system has descheduled: blocked, getting no CPU time)
+/// until `released`, or a 60 s way out. Meanwhile the caller's first step after `claimed` is
+/// cleared waits (30 s at most) until a worker has stopped: every step of an update's first
+/// iteration is inside the pool's call, and the caller's own block holds it there, so a worker
+/// surely reaches a rollout of its own instead of the caller doing them all first.
 struct StallingSticky : StickyWithSnapshots {
   static inline std::thread::id main_thread;
   static inline std::atomic<bool> claimed{true}, stalled{false}, released{false}, gave_up{false};
+  static inline std::atomic<bool> caller_waits{false}, no_worker{false};
+  static inline std::mutex mutex;
+  static inline std::condition_variable wake;  // on stalled and on released
   void step(const Input& u, double dt) {
+    using namespace std::chrono_literals;
     bool expected = false;
-    if (std::this_thread::get_id() != main_thread &&
-        claimed.compare_exchange_strong(expected, true)) {
-      stalled = true;
-      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-      while (!released.load() && std::chrono::steady_clock::now() < until) {
-        std::this_thread::yield();
+    if (std::this_thread::get_id() == main_thread) {
+      if (caller_waits.exchange(false)) {
+        std::unique_lock lock(mutex);
+        if (!wake.wait_for(lock, 30s, [] { return stalled.load(); })) no_worker = true;
       }
-      if (!released.load()) gave_up = true;
+    } else if (claimed.compare_exchange_strong(expected, true)) {
+      std::unique_lock lock(mutex);
+      stalled = true;
+      wake.notify_all();
+      if (!wake.wait_for(lock, 60s, [] { return released.load(); })) gave_up = true;
     }
     StickyWithSnapshots::step(u, dt);
+  }
+  /// Lets a stopped worker go.
+  static void release() {
+    {
+      std::lock_guard lock(mutex);
+      released = true;
+    }
+    wake.notify_all();
   }
 };
 
@@ -760,7 +779,10 @@ std::vector<double> stall_outputs(int threads, const M& model, bool stall) {
     Solver<M, GoalCost> solver(model, GoalCost{1.0}, cfg);
     Eigen::Vector2d x(0.0, 0.0);
     for (int i = 0; i < 5; ++i) {
-      if (stall && i == 1) StallingSticky::claimed = false;  // the next step off the caller
+      if (stall && i == 1) {  // the next step off the caller stops, the caller's waits for it
+        StallingSticky::claimed = false;
+        StallingSticky::caller_waits = true;
+      }
       solver.update(x, 0.05 * i, 0.05 * i + 0.15);
       for (const auto& u : solver.inputs()) out.push_back(u[0]);
       for (const auto& st : solver.rollout()) out.insert(out.end(), {st[0], st[1]});
@@ -773,8 +795,9 @@ std::vector<double> stall_outputs(int threads, const M& model, bool stall) {
       }
       x += Eigen::Vector2d(0.01, 0.02);
     }
-    StallingSticky::claimed = true;   // no stall in later runs unless asked
-    StallingSticky::released = true;  // before the solver waits for it
+    StallingSticky::claimed = true;  // no stall in later runs unless asked
+    StallingSticky::caller_waits = false;
+    StallingSticky::release();  // before the solver waits for it
   }
   return out;
 }
@@ -786,23 +809,18 @@ std::vector<double> stall_outputs(int threads, const M& model, bool stall) {
 TEST(Solver, GivesTheSameResultWhenAThreadStopsInsideARollout) {
   StallingSticky::main_thread = std::this_thread::get_id();
   const std::vector<double> alone = stall_outputs(1, StickyWithSnapshots{}, false);
-  int stalls = 0;
   for (int threads : {2, 3}) {
-    // On a loaded machine the other threads may not get to a rollout in five updates: again.
-    for (int attempt = 0; attempt < 50; ++attempt) {
-      StallingSticky::stalled = false;
-      StallingSticky::released = false;
-      StallingSticky::gave_up = false;
-      EXPECT_TRUE(bitwise_equal(alone, stall_outputs(threads, StallingSticky{}, true)))
-          << threads << " threads";
-      EXPECT_FALSE(StallingSticky::gave_up.load()) << "an update waited for the stopped thread";
-      if (StallingSticky::stalled.load()) {
-        ++stalls;
-        break;
-      }
-    }
+    StallingSticky::stalled = false;
+    StallingSticky::released = false;
+    StallingSticky::gave_up = false;
+    StallingSticky::no_worker = false;
+    EXPECT_TRUE(bitwise_equal(alone, stall_outputs(threads, StallingSticky{}, true)))
+        << threads << " threads";
+    EXPECT_FALSE(StallingSticky::gave_up.load()) << "an update waited for the stopped thread";
+    EXPECT_FALSE(StallingSticky::no_worker.load())
+        << threads << " threads: no worker reached a rollout within 30 s";
+    EXPECT_TRUE(StallingSticky::stalled.load()) << threads << " threads: no thread stopped";
   }
-  if (stalls == 0) GTEST_SKIP() << "no rollout ran off the caller's thread";
 }
 
 }  // namespace
