@@ -609,8 +609,19 @@ TEST(Planner, EditModelTakesEffectAtTheNextPlan) {
   EXPECT_EQ(a.inputs, b.inputs);
   EXPECT_NE(a.cost, c.cost);
   EXPECT_NE(a.states.back().body.position, c.states.back().body.position);
-  // Taken once: the next plan has no edit left to apply.
-  const auto d = stiffer.plan(x0, 0.1, 0.2);
+  // Taken once: the next plan has no edit left to apply. Counted on every copy of the model
+  // (one per solver thread): none before the first plan, one each by it, none after.
+  Planner<FreeFlightModel, FreeFlightCost> counted{model, cost, planner_config()};
+  int models = 0;
+  counted.solver().for_each_thread([&](int) { ++models; });
+  int edits = 0;
+  counted.edit_model([&edits](FreeFlightModel&) { ++edits; });
+  EXPECT_EQ(edits, 0);  // applied by plan(), not when queued
+  const auto first = counted.plan(x0, 0.0, 0.1);
+  EXPECT_EQ(edits, models);
+  const auto d = counted.plan(x0, 0.1, 0.2);
+  EXPECT_EQ(edits, models) << "the edit was applied again by a later plan";
+  EXPECT_TRUE(std::isfinite(first.cost));
   EXPECT_TRUE(std::isfinite(d.cost));
 }
 
