@@ -119,6 +119,7 @@ TEST(ReferenceTrajectory, RejectsBadKnotsAndEmptySampling) {
   EXPECT_THROW(traj.push_back(std::nan(""), ReferenceState{}), std::invalid_argument);
   try {
     traj.push_back(0.5, ReferenceState{});
+    FAIL() << "a knot before the last was accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("time = 0.5"), std::string::npos) << e.what();
   }

@@ -261,11 +261,13 @@ TEST(ConfigFuzz, RandomCommandLinesAreParsedOrRejectedNamingTheArgument) {
     for (std::size_t n = r.below(6); n > 0; --n) args.push_back(r.pick(words));
     std::string line;
     for (const auto& a : args) line += cat({"'", a, "' "});
+    // Named means quoted ('--Config', '' for an empty one), or an option at the end of the
+    // line said to need its value: a bare find would take the '-' of any message for '-'.
     expect_clean(t, line, [&] { parse_arguments(args, "fuzz"); }, [&](const std::string& m) {
       for (const auto& a : args) {
-        if (!a.empty() && m.find(a) != std::string::npos) return true;
+        if (m.find("'" + a + "'") != std::string::npos) return true;
       }
-      return m.find("''") != std::string::npos;  // an empty argument, quoted
+      return !args.empty() && m == args.back() + " needs a value";
     });
   }
   std::printf("command-line fuzz: %zu executions (%zu accepted, %zu clean rejections)\n", t.inputs,

@@ -75,7 +75,8 @@ FlightResult fly(const Vector3d& goal, const Matrix3d& goal_r, double duration, 
 TEST(FreeFlightMppi, ReachesAGoalTwoMetresAwayWithAQuarterTurnWithinFiveSeconds) {
   // Hover at (0, 0, 1) -> (2, 0, 1) with yaw 0 -> 90 deg; Table II weights; K = 40, one
   // iteration per 15 ms update (arrives at 2.0-2.2 s for every seed tried). Pass: inside 5 cm / 3
-  // deg at t = 5 s, having arrived earlier.
+  // deg from 3 s at the latest until t = 5 s (arrival_time is the start of the last stay
+  // inside, never later than 5 s by construction: the bound that tests is the 3 s).
   const auto start = std::chrono::steady_clock::now();
   const Vector3d goal(2.0, 0.0, 1.0);
   const Matrix3d goal_r = amppi::so3::exp(Vector3d(0.0, 0.0, M_PI / 2));
@@ -84,7 +85,7 @@ TEST(FreeFlightMppi, ReachesAGoalTwoMetresAwayWithAQuarterTurnWithinFiveSeconds)
               r.final_position_error, r.final_attitude_error_deg,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   EXPECT_GT(r.arrival_time, 0.0);
-  EXPECT_LE(r.arrival_time, 5.0);
+  EXPECT_LE(r.arrival_time, 3.0);
   EXPECT_LT(r.final_position_error, 0.05);
   EXPECT_LT(r.final_attitude_error_deg, 3.0);
 }
