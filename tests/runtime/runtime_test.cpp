@@ -293,76 +293,164 @@ TEST(Runtime, RealTimeSchedulingPutsTheControllerAheadAndSaysHow) {
   cfg.planner_nice = 20;
   EXPECT_THROW(FlightRuntime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg),
                std::invalid_argument);
+  cfg.planner_nice = 10;
+  cfg.scheduling_calls.leave_realtime = nullptr;
+  EXPECT_THROW(FlightRuntime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg),
+               std::invalid_argument);
 }
 
-/// FreeFlightCost that counts the stage costs evaluated on a real-time thread (SCHED_FIFO or
-/// SCHED_RR): which threads the planner's rollouts run on, seen from inside them.
+/// FreeFlightCost that counts the stage costs evaluated on a real-time thread (as
+/// `is_realtime` tells): which threads the planner's rollouts run on, seen from inside them.
 struct PolicyCountingCost {
   FreeFlightCost cost;
+  bool (*is_realtime)() = &this_thread_is_realtime;
   std::shared_ptr<std::atomic<int>> evaluated = std::make_shared<std::atomic<int>>(0);
   std::shared_ptr<std::atomic<int>> on_realtime = std::make_shared<std::atomic<int>>(0);
   [[nodiscard]] double stage(const FreeFlightState& x, const FreeFlightModel::Input& u,
                              double t) const {
     evaluated->fetch_add(1, std::memory_order_relaxed);
-    if (this_thread_is_realtime()) on_realtime->fetch_add(1, std::memory_order_relaxed);
+    if (is_realtime()) on_realtime->fetch_add(1, std::memory_order_relaxed);
     return cost.stage(x, u, t);
   }
   [[nodiscard]] double terminal(const FreeFlightState& x) const { return cost.terminal(x); }
 };
 
-// A SCHED_FIFO controller starts the planner thread, which would inherit its policy (as would
-// workers a solver started on a real-time thread): then the planner ran ahead of every other
-// process until the kernel's real-time throttling stopped it for the rest of each second. The
-// planner's threads must leave real-time scheduling, whoever made them.
-TEST(Runtime, ThePlannersThreadsNeverRunUnderTheControllersRealTimePolicy) {
+using CountingRuntime = Runtime<FreeFlightModel, PolicyCountingCost, FreeFlightPlant>;
+using CountingPlanner = Planner<FreeFlightModel, PolicyCountingCost>;
+
+/// A real-time run of `planner` (2 threads, both under a real-time policy as it comes: the
+/// hazard) with `calls`, whose controller gets SCHED_FIFO: the planner's threads must have left
+/// it before their first rollout and stay out of it after the run, and the caller must have
+/// its own policy back.
+void expect_the_planners_threads_leave_real_time(CountingPlanner& planner,
+                                                 const PolicyCountingCost& counting,
+                                                 const SchedulingCalls& calls) {
   FreeFlightModel model;
   FreeFlightPlant plant;
   ModeMachine<FreeFlightState> modes;
-  PolicyCountingCost counting{FreeFlightCost(Eigen::Vector3d(1.0, 0.0, 0.0),
-                                             Eigen::Matrix3d::Identity())};
-  SolverConfig two = planner_config();
-  two.threads = 2;
-  using CountingRuntime = Runtime<FreeFlightModel, PolicyCountingCost, FreeFlightPlant>;
   CountingRuntime::CostForMode cost_for_mode = [&](Mode, double, const FreeFlightState&) {
     return counting;  // the copies share the counters
   };
-  // The solver made on a real-time thread: its worker inherits SCHED_FIFO.
-  std::optional<Planner<FreeFlightModel, PolicyCountingCost>> planner;
-  bool made_realtime = false;
-  std::thread maker([&] {
-    RealtimeThread realtime(50);
-    made_realtime = realtime.active();
-    planner.emplace(model, counting, two);
-  });
-  maker.join();
-  if (!made_realtime) GTEST_SKIP() << "this process may not use SCHED_FIFO";
   int realtime_workers = 0;
-  planner->solver().for_each_thread([&](int w) {
-    if (w > 0 && this_thread_is_realtime()) ++realtime_workers;  // w == 0: this thread
+  planner.solver().for_each_thread([&](int w) {
+    if (w > 0 && counting.is_realtime()) ++realtime_workers;  // w == 0: this thread
   });
-  EXPECT_EQ(realtime_workers, 1);  // the hazard is real: threads inherit the policy
+  ASSERT_EQ(realtime_workers, 1) << "the solver's worker should start real-time";
   RuntimeConfig cfg;
   cfg.duration = 0.3;
-  CountingRuntime runtime(*planner, plant, model.controller(), modes, cost_for_mode, cfg);
+  cfg.scheduling_calls = calls;
+  CountingRuntime runtime(planner, plant, model.controller(), modes, cost_for_mode, cfg);
   const RunSummary s = runtime.run_realtime();
   EXPECT_EQ(s.scheduling, "controller SCHED_FIFO 50");
   EXPECT_GT(s.plans, 0);
   EXPECT_GT(counting.evaluated->load(), 0);
-  EXPECT_EQ(counting.on_realtime->load(), 0);
-  planner->solver().for_each_thread([&](int w) {
+  EXPECT_EQ(counting.on_realtime->load(), 0) << "rollouts ran on a real-time planner thread";
+  planner.solver().for_each_thread([&](int w) {
     if (w > 0) {
-      EXPECT_FALSE(this_thread_is_realtime()) << "worker " << w;
+      EXPECT_FALSE(counting.is_realtime()) << "worker " << w;
     }
   });
-  EXPECT_FALSE(this_thread_is_realtime());  // and the caller's policy is as it was
+  EXPECT_FALSE(counting.is_realtime());  // and the caller's policy is as it was
+}
+
+// A SCHED_FIFO controller starts the planner thread, which would inherit its policy (as would
+// workers a solver started on a real-time thread): then the planner ran ahead of every other
+// process until the kernel's real-time throttling stopped it for the rest of each second. The
+// planner's threads must leave real-time scheduling, whoever made them. With the system's
+// calls, which needs a process allowed SCHED_FIFO (CAP_SYS_NICE or an RLIMIT_RTPRIO
+// allowance): elsewhere it skips, and the test below checks the runtime's part with stand-ins.
+TEST(Runtime, ThePlannersThreadsNeverRunUnderTheControllersRealTimePolicy) {
+  PolicyCountingCost counting{FreeFlightCost(Eigen::Vector3d(1.0, 0.0, 0.0),
+                                             Eigen::Matrix3d::Identity())};
+  SolverConfig two = planner_config();
+  two.threads = 2;
+  // The solver made on a real-time thread: its worker inherits SCHED_FIFO.
+  std::optional<CountingPlanner> planner;
+  bool made_realtime = false;
+  std::thread maker([&] {
+    RealtimeThread realtime(50);
+    made_realtime = realtime.active();
+    planner.emplace(FreeFlightModel{}, counting, two);
+  });
+  maker.join();
+  if (!made_realtime) {
+    GTEST_SKIP() << "this process may not use SCHED_FIFO: the system's part is not checked "
+                    "(ThePlannersThreadsLeaveTheControllersRealTimePolicyWithStandIns checks "
+                    "the runtime's)";
+  }
+  expect_the_planners_threads_leave_real_time(*planner, counting, SchedulingCalls{});
+}
+
+// Stand-ins for the system's scheduling calls that keep each thread's policy in a thread-local
+// variable, SCHED_FIFO always granted. A thread never told its policy runs under the one that
+// `inherit_fifo` says, as a thread started by a real-time thread is real-time too.
+namespace stand_in {
+enum class Policy { inherited, normal, fifo };
+thread_local Policy policy = Policy::inherited;
+std::atomic<bool> inherit_fifo{false};
+std::atomic<int> entered{0}, restored{0};
+bool is_realtime() {
+  return policy == Policy::fifo || (policy == Policy::inherited && inherit_fifo.load());
+}
+bool enter_realtime(int, ThreadPolicy& previous, std::string&) {
+  previous.policy = is_realtime() ? 1 : 0;
+  policy = Policy::fifo;
+  ++entered;
+  return true;
+}
+void restore(const ThreadPolicy& previous) {
+  policy = previous.policy == 1 ? Policy::fifo : Policy::normal;
+  ++restored;
+}
+bool leave_realtime() {
+  policy = Policy::normal;
+  return true;
+}
+int nice() { return 0; }
+bool lower_to_nice(int) { return true; }
+SchedulingCalls calls() {
+  SchedulingCalls c;
+  c.enter_realtime = &enter_realtime;
+  c.restore = &restore;
+  c.leave_realtime = &leave_realtime;
+  c.nice = &nice;
+  c.lower_to_nice = &lower_to_nice;
+  return c;
+}
+}  // namespace stand_in
+
+// The same with the stand-ins, whatever the process may do: the controller asks for SCHED_FIFO
+// and gets its policy back, and the planner thread and the solver's worker (real-time from the
+// start) leave it before they roll out.
+TEST(Runtime, ThePlannersThreadsLeaveTheControllersRealTimePolicyWithStandIns) {
+  PolicyCountingCost counting{FreeFlightCost(Eigen::Vector3d(1.0, 0.0, 0.0),
+                                             Eigen::Matrix3d::Identity()),
+                              &stand_in::is_realtime};
+  SolverConfig two = planner_config();
+  two.threads = 2;
+  stand_in::policy = stand_in::Policy::normal;  // this thread, the controller
+  stand_in::inherit_fifo = true;                // the other threads: real-time as they start
+  stand_in::entered = 0;
+  stand_in::restored = 0;
+  {
+    CountingPlanner planner(FreeFlightModel{}, counting, two);
+    expect_the_planners_threads_leave_real_time(planner, counting, stand_in::calls());
+  }
+  stand_in::inherit_fifo = false;
+  EXPECT_EQ(stand_in::entered.load(), 1);   // the controller, once
+  EXPECT_EQ(stand_in::restored.load(), 1);  // and put back
 }
 
 TEST(Runtime, LeavingRealTimeSchedulingRestoresTheNormalPolicy) {
   EXPECT_TRUE(leave_realtime_scheduling());  // not real-time: nothing to do
   EXPECT_FALSE(this_thread_is_realtime());
-  std::thread t([] {
+  std::string refused;  // why SCHED_FIFO was refused, if it was
+  std::thread t([&] {
     RealtimeThread realtime(10);
-    if (!realtime.active()) return;
+    if (!realtime.active()) {
+      refused = realtime.why();
+      return;
+    }
     EXPECT_TRUE(this_thread_is_realtime());
     std::thread child([] { EXPECT_TRUE(this_thread_is_realtime()); });  // inherited
     child.join();
@@ -370,6 +458,10 @@ TEST(Runtime, LeavingRealTimeSchedulingRestoresTheNormalPolicy) {
     EXPECT_FALSE(this_thread_is_realtime());
   });
   t.join();
+  if (!refused.empty()) {
+    GTEST_SKIP() << "this process may not use SCHED_FIFO (" << refused
+                 << "): leaving it is not checked";
+  }
 }
 
 /// FreeFlightCost that throws from its stage cost, or returns NaN, when asked to: a cost that

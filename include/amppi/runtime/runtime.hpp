@@ -113,6 +113,10 @@ struct RuntimeConfig {
   /// (0-19, capped at 19). At +10 a thread gets about a tenth of the CPU time of a thread at
   /// the controller's nice value that it competes with.
   int planner_nice = 10;
+  /// Real time: the system calls that carry out `scheduling` (the system's own by default). A
+  /// test replaces them to check what the runtime asks of which thread where the process may
+  /// not use SCHED_FIFO (see SchedulingCalls).
+  SchedulingCalls scheduling_calls;
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
@@ -150,6 +154,12 @@ struct RuntimeConfig {
     check(realtime_priority >= 1 && realtime_priority <= 99, "realtime_priority",
           realtime_priority, "in [1, 99]");
     check(planner_nice >= 0 && planner_nice <= 19, "planner_nice", planner_nice, "in [0, 19]");
+    const SchedulingCalls& calls = scheduling_calls;
+    if (!calls.enter_realtime || !calls.restore || !calls.leave_realtime || !calls.nice ||
+        !calls.lower_to_nice) {
+      throw std::invalid_argument(
+          "amppi::runtime::RuntimeConfig: scheduling_calls has a null function");
+    }
     for (const auto& d : disturbances) {
       check(std::isfinite(d.start) && std::isfinite(d.end) && d.end > d.start,
             "disturbances.end", d.end, "finite and after its start");
@@ -385,14 +395,15 @@ class Runtime {
     // The controller ahead of the planner (RuntimeConfig::scheduling); the calling thread's
     // policy is restored when `realtime` goes out of scope.
     const Scheduling wanted = config_.scheduling;
+    const SchedulingCalls calls = config_.scheduling_calls;
     std::optional<RealtimeThread> realtime;
     if (wanted == Scheduling::automatic || wanted == Scheduling::realtime) {
-      realtime.emplace(config_.realtime_priority);
+      realtime.emplace(config_.realtime_priority, calls);
     }
     const bool controller_realtime = realtime && realtime->active();
     const bool lower_planner =
         wanted == Scheduling::nice || (wanted == Scheduling::automatic && !controller_realtime);
-    const int planner_nice = std::min(19, this_thread_nice() + config_.planner_nice);
+    const int planner_nice = std::min(19, calls.nice() + config_.planner_nice);
     summary_.scheduling = describe_scheduling(realtime ? &*realtime : nullptr, lower_planner);
     const auto start = Clock::now();
     const auto now = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
@@ -408,8 +419,8 @@ class Runtime {
         if (controller_realtime || lower_planner) {
           std::atomic<bool> all_done{true};
           planner_.solver().for_each_thread([&](int) {
-            const bool done = controller_realtime ? leave_realtime_scheduling()
-                                                  : lower_this_thread_to_nice(planner_nice);
+            const bool done = controller_realtime ? calls.leave_realtime()
+                                                  : calls.lower_to_nice(planner_nice);
             if (!done) all_done = false;
           });
           if (!all_done) {

@@ -1,7 +1,8 @@
 // Scheduling priority of the runtime's threads: the controller ahead of the planner and the
 // solver's workers, by real-time scheduling where the process may use it, otherwise by a lower
-// priority (a higher nice value) for the planner's threads; their names; and the mutex they
-// share.
+// priority (a higher nice value) for the planner's threads; the system calls behind that, which
+// a test may stand in for (SchedulingCalls: the process may not be allowed SCHED_FIFO); the
+// threads' names; and the mutex they share.
 #pragma once
 
 #include <cerrno>
@@ -32,54 +33,6 @@ enum class Scheduling {
   realtime,
   nice,      ///< the planner's threads at planner_nice, the controller as it is
   none,      ///< every thread as it is
-};
-
-/// The calling thread under SCHED_FIFO at `priority` (1-99), remembering how to undo it. On
-/// success `active()` is true and the destructor restores the thread's previous policy; on
-/// failure `why()` says what the system answered (EPERM without CAP_SYS_NICE or an RLIMIT_RTPRIO
-/// allowance, say). Elsewhere than Linux it always fails.
-class RealtimeThread {
- public:
-  /// Tries SCHED_FIFO at `priority` for the calling thread.
-  explicit RealtimeThread(int priority) {
-#if defined(__linux__)
-    const pthread_t self = pthread_self();
-    if (pthread_getschedparam(self, &previous_policy_, &previous_) != 0) {
-      why_ = "pthread_getschedparam failed";
-      return;
-    }
-    sched_param wanted{};
-    wanted.sched_priority = priority;
-    const int error = pthread_setschedparam(self, SCHED_FIFO, &wanted);
-    if (error == 0) {
-      active_ = true;
-    } else {
-      why_ = std::strerror(error);
-    }
-#else
-    (void)priority;
-    why_ = "real-time scheduling is only implemented on Linux";
-#endif
-  }
-  RealtimeThread(const RealtimeThread&) = delete;
-  RealtimeThread& operator=(const RealtimeThread&) = delete;
-  ~RealtimeThread() {
-#if defined(__linux__)
-    if (active_) pthread_setschedparam(pthread_self(), previous_policy_, &previous_);
-#endif
-  }
-  /// Whether the thread now runs under SCHED_FIFO.
-  [[nodiscard]] bool active() const noexcept { return active_; }
-  /// Why it does not (empty when it does).
-  [[nodiscard]] const std::string& why() const noexcept { return why_; }
-
- private:
-  bool active_ = false;
-  std::string why_;
-#if defined(__linux__)
-  int previous_policy_ = 0;
-  sched_param previous_{};
-#endif
 };
 
 #if defined(__linux__)
@@ -151,6 +104,103 @@ inline bool leave_realtime_scheduling() {
   return true;
 #endif
 }
+
+/// A thread's scheduling policy as the system reports it, to put it back later
+/// (enter_realtime_scheduling, restore_thread_policy).
+struct ThreadPolicy {
+  int policy = 0;    ///< SCHED_OTHER, SCHED_FIFO, ... (Linux's values; 0 elsewhere)
+  int priority = 0;  ///< its static priority: 1-99 under SCHED_FIFO or SCHED_RR, else 0
+};
+
+/// Puts the calling thread under SCHED_FIFO at `priority` (1-99). True on success, with the
+/// policy it had before in `previous` (for restore_thread_policy); false with what the system
+/// answered in `why` (EPERM without CAP_SYS_NICE or an RLIMIT_RTPRIO allowance, say). Elsewhere
+/// than Linux it always fails.
+inline bool enter_realtime_scheduling(int priority, ThreadPolicy& previous, std::string& why) {
+#if defined(__linux__)
+  sched_param before{};
+  if (pthread_getschedparam(pthread_self(), &previous.policy, &before) != 0) {
+    why = "pthread_getschedparam failed";
+    return false;
+  }
+  previous.priority = before.sched_priority;
+  sched_param wanted{};
+  wanted.sched_priority = priority;
+  const int error = pthread_setschedparam(pthread_self(), SCHED_FIFO, &wanted);
+  if (error != 0) {
+    why = std::strerror(error);
+    return false;
+  }
+  return true;
+#else
+  (void)priority;
+  (void)previous;
+  why = "real-time scheduling is only implemented on Linux";
+  return false;
+#endif
+}
+
+/// Puts the calling thread back under `previous` (from enter_realtime_scheduling).
+inline void restore_thread_policy(const ThreadPolicy& previous) {
+#if defined(__linux__)
+  sched_param param{};
+  param.sched_priority = previous.priority;
+  pthread_setschedparam(pthread_self(), previous.policy, &param);
+#else
+  (void)previous;
+#endif
+}
+
+/// The system calls by which Runtime::run_realtime orders its threads
+/// (RuntimeConfig::scheduling_calls), each acting on the calling thread: by default the
+/// functions above. They can be replaced so that what the runtime decides - the controller
+/// thread asks for SCHED_FIFO and gets its policy back after the run, the planner's threads
+/// leave the policy they inherited or lower their priority - is checked with stand-ins where
+/// the process may not use SCHED_FIFO (an unprivileged container refuses it, and the system
+/// calls alone then show nothing). Plain function pointers: no call allocates or throws, and a
+/// RuntimeConfig stays cheap to copy.
+struct SchedulingCalls {
+  /// SCHED_FIFO for the calling thread (enter_realtime_scheduling).
+  bool (*enter_realtime)(int priority, ThreadPolicy& previous,
+                         std::string& why) = &enter_realtime_scheduling;
+  /// The calling thread's policy put back (restore_thread_policy).
+  void (*restore)(const ThreadPolicy& previous) = &restore_thread_policy;
+  /// The calling thread out of a real-time policy (leave_realtime_scheduling).
+  bool (*leave_realtime)() = &leave_realtime_scheduling;
+  /// The calling thread's nice value (this_thread_nice).
+  int (*nice)() = &this_thread_nice;
+  /// The calling thread lowered to a nice value (lower_this_thread_to_nice).
+  bool (*lower_to_nice)(int nice) = &lower_this_thread_to_nice;
+};
+
+/// The calling thread under SCHED_FIFO at `priority` (1-99), remembering how to undo it. On
+/// success `active()` is true and the destructor restores the thread's previous policy; on
+/// failure `why()` says what the system answered (see enter_realtime_scheduling). `calls` are
+/// the system's own unless a test stands in for them (SchedulingCalls).
+class RealtimeThread {
+ public:
+  /// Tries SCHED_FIFO at `priority` for the calling thread.
+  explicit RealtimeThread(int priority, const SchedulingCalls& calls = {})
+      : restore_(calls.restore) {
+    active_ = calls.enter_realtime(priority, previous_, why_);
+    if (active_) why_.clear();
+  }
+  RealtimeThread(const RealtimeThread&) = delete;
+  RealtimeThread& operator=(const RealtimeThread&) = delete;
+  ~RealtimeThread() {
+    if (active_) restore_(previous_);
+  }
+  /// Whether the thread now runs under SCHED_FIFO.
+  [[nodiscard]] bool active() const noexcept { return active_; }
+  /// Why it does not (empty when it does).
+  [[nodiscard]] const std::string& why() const noexcept { return why_; }
+
+ private:
+  void (*restore_)(const ThreadPolicy&);
+  ThreadPolicy previous_;
+  bool active_ = false;
+  std::string why_;
+};
 
 /// Names the calling thread as `ps -L`, `top -H` and debuggers show it (Linux: at most 15
 /// characters, a longer name is cut; elsewhere nothing).
