@@ -441,6 +441,53 @@ TEST(Runtime, ThePlannersThreadsLeaveTheControllersRealTimePolicyWithStandIns) {
   EXPECT_EQ(stand_in::restored.load(), 1);  // and put back
 }
 
+// Scheduling::automatic where SCHED_FIFO is refused (a stand-in that refuses it, whatever the
+// process may do): the planner thread and the solver's worker lower themselves by planner_nice
+// from the controller's nice value, none leaves a real-time policy, and the summary says why.
+namespace refusing {
+std::atomic<int> lowered{0}, left{0}, lowered_to{-1};
+bool enter_realtime(int, ThreadPolicy&, std::string& why) {
+  why = "refused by the test";
+  return false;
+}
+void restore(const ThreadPolicy&) { ADD_FAILURE() << "restored a policy never changed"; }
+bool leave_realtime() {
+  ++left;
+  return true;
+}
+int nice() { return 3; }
+bool lower_to_nice(int nice) {
+  lowered_to = nice;
+  ++lowered;
+  return true;
+}
+}  // namespace refusing
+
+TEST(Runtime, AutomaticSchedulingLowersThePlannersThreadsWhenSchedFifoIsRefused) {
+  refusing::lowered = 0;
+  refusing::left = 0;
+  refusing::lowered_to = -1;
+  Fixture f;
+  SolverConfig two = planner_config();
+  two.threads = 2;
+  Planner<FreeFlightModel, FreeFlightCost> planner(f.model, FreeFlightCost{}, two);
+  RuntimeConfig cfg;
+  cfg.duration = 0.1;
+  cfg.scheduling = Scheduling::automatic;
+  cfg.scheduling_calls.enter_realtime = &refusing::enter_realtime;
+  cfg.scheduling_calls.restore = &refusing::restore;
+  cfg.scheduling_calls.leave_realtime = &refusing::leave_realtime;
+  cfg.scheduling_calls.nice = &refusing::nice;
+  cfg.scheduling_calls.lower_to_nice = &refusing::lower_to_nice;
+  FlightRuntime runtime(planner, f.plant, f.model.controller(), f.modes, f.cost_for_mode, cfg);
+  const std::string got = runtime.run_realtime().scheduling;
+  EXPECT_EQ(got.rfind("planner threads at nice +10 (SCHED_FIFO: refused by the test)", 0), 0u)
+      << got;
+  EXPECT_EQ(refusing::lowered.load(), 2);  // the planner thread and the worker
+  EXPECT_EQ(refusing::lowered_to.load(), 13);
+  EXPECT_EQ(refusing::left.load(), 0);
+}
+
 TEST(Runtime, LeavingRealTimeSchedulingRestoresTheNormalPolicy) {
   EXPECT_TRUE(leave_realtime_scheduling());  // not real-time: nothing to do
   EXPECT_FALSE(this_thread_is_realtime());

@@ -157,8 +157,8 @@ inline void restore_thread_policy(const ThreadPolicy& previous) {
 /// thread asks for SCHED_FIFO and gets its policy back after the run, the planner's threads
 /// leave the policy they inherited or lower their priority - is checked with stand-ins where
 /// the process may not use SCHED_FIFO (an unprivileged container refuses it, and the system
-/// calls alone then show nothing). Plain function pointers: no call allocates or throws, and a
-/// RuntimeConfig stays cheap to copy.
+/// calls alone then show nothing). Plain function pointers, so that a RuntimeConfig stays cheap
+/// to copy; a stand-in keeps whatever state it needs itself (a thread-local policy, say).
 struct SchedulingCalls {
   /// SCHED_FIFO for the calling thread (enter_realtime_scheduling).
   bool (*enter_realtime)(int priority, ThreadPolicy& previous,
