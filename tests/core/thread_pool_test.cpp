@@ -349,6 +349,7 @@ TEST(ThreadPool, RethrowsABackupTasksException) {
   pool.wait_idle();
   CountingTask::Shared shared(64, 3);
   pool.parallel_for_with_backups(64, CountingTask{&shared});
+  pool.wait_idle();  // before `shared` goes, which a run a backup beat may still write
   for (std::size_t c = 0; c < 64; ++c) EXPECT_EQ(shared.commits[c].load(), 1) << c;
 }
 
@@ -429,6 +430,7 @@ TEST(ThreadPool, ABackupFinishesTheChunkOfAWorkerThatStopped) {
     // The pool goes on as before, the stopped worker included.
     CountingTask::Shared counting(1000, workers);
     pool.parallel_for_with_backups(1000, CountingTask{&counting});
+    pool.wait_idle();  // a run a backup beat may still write its slot in `counting`
     for (std::size_t c = 0; c < 1000; ++c) EXPECT_EQ(counting.commits[c].load(), 1) << c;
   }
 }
