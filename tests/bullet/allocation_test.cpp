@@ -38,9 +38,11 @@ namespace {
 constinit std::atomic<bool> counting{false};
 constinit std::atomic<long> allocations{0};
 
+#if defined(AMPPI_COUNTS_ALLOCATIONS)
 void count() {
   if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1, std::memory_order_relaxed);
 }
+#endif
 
 }  // namespace
 
