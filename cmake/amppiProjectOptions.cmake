@@ -13,14 +13,15 @@ target_compile_options(amppi_project_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${AMPPI_ARCH}>:-march=${AMPPI_ARCH}>
   $<$<BOOL:${AMPPI_ARCH}>:-ffp-contract=off>)
 
-# amppi_add_test(NAME name SOURCES a.cpp ... [LIBS lib ...] [LABELS l ...])
+# amppi_add_test(NAME name SOURCES a.cpp ... [LIBS lib ...] [LABELS l ...] [ARGS arg ...])
+# ARGS go to the test's command (a --gtest_filter, say).
 function(amppi_add_test)
-  cmake_parse_arguments(arg "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(arg "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS;ARGS" ${ARGN})
   find_package(GTest REQUIRED)
   add_executable(${arg_NAME} ${arg_SOURCES})
   target_link_libraries(${arg_NAME} PRIVATE amppi::core ${arg_LIBS} GTest::gtest GTest::gtest_main
                         amppi_project_warnings)
-  add_test(NAME ${arg_NAME} COMMAND ${arg_NAME})
+  add_test(NAME ${arg_NAME} COMMAND ${arg_NAME} ${arg_ARGS})
   if(NOT arg_TIMEOUT)
     set(arg_TIMEOUT 600)
   endif()

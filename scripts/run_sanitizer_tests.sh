@@ -21,4 +21,5 @@ cmake --build --preset "$preset" -j "$jobs" --target "${targets[@]}"
 export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1 second_deadlock_stack=1}
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1 halt_on_error=1}
-ctest --preset "$preset" -j "$jobs" -R '^(core_solver_test|core_thread_pool_test|runtime_test)$'
+ctest --preset "$preset" -j "$jobs" \
+  -R '^(core_solver_test|core_thread_pool_test|runtime_test|runtime_sched_fifo_test)$'
