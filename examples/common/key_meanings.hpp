@@ -151,7 +151,7 @@ inline KeyMeaning key_meaning(std::string_view key) {
        {"friction coefficient of the hook's contacts",
         ""}},
       {"physics.substeps",
-       {"Bullet steps per planner step",
+       {"Bullet steps per controller period of the planner's rollouts",
         ""}},
       {"plant.am.mass",
        {"the plant's AM mass, when the plant differs from the planner's model [kg]",
