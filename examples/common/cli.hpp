@@ -275,6 +275,12 @@ struct Criterion {
   std::string detail;   ///< the measured value behind it
 };
 
+/// A task's criterion (amppi::TaskCriterion has the same fields) as the examples' own.
+template <class C>
+Criterion to_criterion(const C& c) {
+  return {c.name, c.passed, c.detail};
+}
+
 /// Prints the criteria (each with name, passed and detail); returns the process exit code (0
 /// when all passed, 1 otherwise, also for an empty list).
 template <class C>

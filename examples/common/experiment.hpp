@@ -24,6 +24,7 @@
 #include "amppi/runtime/runtime.hpp"
 #include "amppi/tasks/free_flight_leg.hpp"
 #include "amppi/tasks/interaction_task.hpp"
+#include "amppi/tasks/safety.hpp"
 #include "amppi/version.hpp"
 #include "amppi_build_info.hpp"
 #include "checked_file.hpp"
@@ -79,6 +80,44 @@ void read_manipulator(Config& c, WorldParams& w) {
   w.body.mass = c.get<double>("am.mass", w.body.mass, positive());
 }
 
+/// The platform's wrench bounds (the task settings' wrench_limit, fully_actuated_wrench_limit by
+/// default): controller.max_force and controller.max_torque, in F_B.
+inline Vector6d read_wrench_limit(Config& c) {
+  const Vector6d limit = fully_actuated_wrench_limit();
+  const auto three = [&c](const std::string& key, const Eigen::Vector3d& fallback) {
+    const std::vector<double> v =
+        c.get_numbers(key, {fallback.x(), fallback.y(), fallback.z()}, positive());
+    if (v.size() != 3) {
+      throw ConfigError(c.source() + ": " + key + " has " + std::to_string(v.size()) +
+                        " numbers (it should be [x, y, z], in F_B)");
+    }
+    return Eigen::Vector3d(v[0], v[1], v[2]);
+  };
+  Vector6d bound;
+  bound << three("controller.max_force", limit.head<3>()),
+      three("controller.max_torque", limit.tail<3>());
+  return bound;
+}
+
+/// The safety settings every task reads (tasks/safety.hpp): the wrench bounds
+/// (read_wrench_limit), weights.OBJECT.Q_envelope, task.envelope_distance (default F_max / K_v
+/// of `impedance`, the task's, with those bounds), task.envelope_min_height and
+/// task.rod_graze_time.
+template <class WorldParams, class TaskSettings>
+void read_safety(Config& c, const std::string& object, const WorldParams& w,
+                 ImpedanceParams impedance, TaskSettings& t) {
+  t.wrench_limit = read_wrench_limit(c);
+  impedance.wrench_limit = t.wrench_limit;
+  t.q_envelope = c.get<double>("weights." + object + ".Q_envelope", t.q_envelope, non_negative());
+  t.envelope_distance = c.get<double>("task.envelope_distance",
+                                      reference_envelope_distance(impedance, w.body), positive());
+  t.envelope_min_height = c.get<double>(
+      "task.envelope_min_height",
+      reference_envelope_min_height(w.physics.floor_height, w.geometry.body_height));
+  t.contact.rod_graze_time =
+      c.get<double>("task.rod_graze_time", t.contact.rod_graze_time, non_negative());
+}
+
 /// The plant's AM where it differs from the planner's model: plant.am.mass (a payload, a
 /// battery the model does not know of).
 template <class WorldParams>
@@ -122,7 +161,8 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
   csv << "time,mode,x,y,z,roll,pitch,yaw,ref_x,ref_y,ref_z,ref_roll,ref_pitch,ref_yaw,"
          "ee_x,ee_y,ee_z,object_angle,object_reference,hook_force,hook_contact,"
          "unwanted_contact,disturbed,wrench_fx,wrench_fy,wrench_fz,hook_fx,hook_fy,hook_fz,"
-         "disturbance_fx,disturbance_fy,disturbance_fz";
+         "disturbance_fx,disturbance_fy,disturbance_fz,platform_contact,rod_contact,"
+         "floor_contact,saturated";
   for (const auto& name : Cost::names) csv << ",cost_" << name;
   csv << "\n";
   csv_file.flush_and_check();
@@ -137,9 +177,13 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
   const Vector6d zero_input = Vector6d::Zero();
   const auto wall_start = std::chrono::steady_clock::now();
   const double duration = runtime_config.duration;
+  const ImpedanceController controller(task.world.body, task.world.impedance);
+  int saturated_periods = 0;
   TaskObserver<Cost> observer;
   observer.on_tick = [&](const runtime::TickRecord<InteractionState>& r, double o_star,
                          const Cost& current_cost) {
+    const bool saturated = controller.saturated(r.wrench);
+    if (saturated) ++saturated_periods;
     if (tick++ % log_every == 0) {
       const auto terms = current_cost.stage_terms(r.estimate, zero_input, r.time);
       const auto& b = r.estimate.body;
@@ -157,7 +201,9 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
           << r.estimate.hook_contact << ',' << r.estimate.unwanted_contact << ','
           << r.disturbed << ',' << r.wrench[0] << ',' << r.wrench[1] << ',' << r.wrench[2]
           << ',' << f.x() << ',' << f.y() << ',' << f.z() << ',' << disturbance.x() << ','
-          << disturbance.y() << ',' << disturbance.z();
+          << disturbance.y() << ',' << disturbance.z() << ',' << r.estimate.platform_contact
+          << ',' << r.estimate.rod_contact << ',' << r.estimate.floor_contact << ','
+          << saturated;
       for (double v : terms) csv << ',' << v;
       csv << '\n';
       csv_file.check();
@@ -206,6 +252,8 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
                  {"superseded", summary.superseded},
                  {"late", summary.late},
                  {"rejected", summary.rejected}};
+  const double controller_period = 1.0 / runtime_config.rates.controller;
+  meta["run"]["saturated_seconds"] = saturated_periods * controller_period;
   meta["run"]["friction_updates"] = nlohmann::json::array();
   for (const auto& [t, f] : record.friction_updates) {
     meta["run"]["friction_updates"].push_back({{"time", t}, {"friction", f}});
@@ -228,6 +276,9 @@ RunRecord run_experiment(InteractionTask<Object, Cost>& task, const nlohmann::js
               options.realtime ? "in real time" : "simulated", record.summary.plans,
               record.summary.released, record.summary.superseded, record.summary.late,
               record.summary.rejected, options.output.c_str());
+  std::printf("  wrench at the platform's bound (controller.max_force, max_torque) for %.2f s "
+              "(%d controller periods)\n",
+              saturated_periods * controller_period, saturated_periods);
   if (!record.friction_updates.empty()) {  // task.learn_resistance
     std::printf("  planner's model: joint friction raised %zu times, to %.3f N m (first at "
                 "t = %.2f s)\n",

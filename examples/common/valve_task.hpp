@@ -21,6 +21,7 @@ namespace amppi::examples {
 struct ValveScenario {
   ValveTask task;        ///< what run_experiment runs
   nlohmann::json meta;   ///< NAME_meta.json's geometry
+  ContactCriterionSettings contact;  ///< how "only the hook touched the valve" judges
 };
 
 /// Builds the valve task from `c`; `interaction` is the interaction mode's rule (its end).
@@ -112,8 +113,10 @@ inline ValveScenario make_valve_scenario(Config& c, const std::string& name,
   t.approach_from = c.get_choice("task.approach_from", "side", {"side", "above"}) == "above"
                         ? ValveTaskSettings::ApproachFrom::above
                         : ValveTaskSettings::ApproachFrom::side;
+  read_safety(c, "valve", w, w.impedance, t);
 
   ValveScenario s;
+  s.contact = t.contact;
   c.validated("task", [&] {
     s.task = make_valve_task(w, t, std::move(reference), std::move(interaction), plant);
   });

@@ -123,6 +123,10 @@ DoorScenario make_scenario(Config& c) {
       c.get<double>("task.approach_hook_weight", t.approach_hook_weight, non_negative());
   t.insert_tolerance = c.get<double>("task.insert_tolerance", t.insert_tolerance, positive());
   t.clear_distance = c.get<double>("task.clear_distance", t.clear_distance, positive());
+  ImpedanceParams task_impedance = w.impedance;  // as make_door_task sets it
+  task_impedance.stiffness.topLeftCorner<3, 3>() =
+      *t.linear_stiffness * Eigen::Matrix3d::Identity();
+  read_safety(c, "door", w, task_impedance, t);
 
   DoorScenario s;
   c.validated("task", [&] { s.door = make_door_task(w, t, plant); });

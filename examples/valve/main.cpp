@@ -96,6 +96,7 @@ int main(int argc, char** argv) {
                               " rad)",
                           ok, text});
     }
+    criteria.push_back(to_criterion(contact_criterion(run, "valve", scene.contact)));
     return report("valve", criteria);
   });
 }

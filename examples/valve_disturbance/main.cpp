@@ -87,6 +87,7 @@ int main(int argc, char** argv) {
                     lost_contact(d) ? "; the hook was lifted off" : "; the hook stayed on");
       criteria.push_back({"rotation resumes after disturbance " + std::to_string(i + 1), ok, text});
     }
+    criteria.push_back(to_criterion(contact_criterion(run, "valve", scene.contact)));
     return report("valve_disturbance", criteria);
   });
 }

@@ -170,6 +170,24 @@ TEST(InteractionCosts, DefaultsAreTableII) {
   EXPECT_EQ(valve.term<TiltCost>().weight, 0.0);
 }
 
+TEST(InteractionCosts, TheEnvelopeChargesTheReferenceOutsideIt) {
+  ReferenceEnvelopeCost envelope{.weight = 1000.0, .max_distance = 0.5, .min_height = 0.3};
+  InteractionState x;
+  x.body.position = Eigen::Vector3d(0.0, 0.0, 1.0);
+  x.reference.position = Eigen::Vector3d(0.4, 0.0, 1.0);
+  EXPECT_EQ(envelope(x), 0.0);  // inside
+  x.reference.position = Eigen::Vector3d(0.7, 0.0, 1.0);
+  EXPECT_NEAR(envelope(x), 1000.0 * 0.2, 1e-9);  // 0.2 m beyond the distance
+  x.body.position = Eigen::Vector3d(0.0, 0.0, 0.2);
+  x.reference.position = Eigen::Vector3d(0.0, 0.0, 0.1);
+  EXPECT_NEAR(envelope(x), 1000.0 * 0.2, 1e-9);  // 0.2 m below the lowest height
+  x.reference.position = Eigen::Vector3d(0.0, 0.0, -4.0);  // far below the floor: both
+  EXPECT_NEAR(envelope(x), 1000.0 * ((4.2 - 0.5) + 4.3), 1e-9);
+  EXPECT_EQ(ReferenceEnvelopeCost{}(x), 0.0);  // unbounded by default: the paper's cost
+  EXPECT_EQ(DoorCost::names.back(), "envelope");
+  EXPECT_EQ(ValveCost::names.back(), "envelope");
+}
+
 TEST(InteractionCosts, EachTermIsReportedOnItsOwnAndTheySumToTheStageCost) {
   DoorWorld world;
   DoorCost cost;

@@ -461,6 +461,86 @@ TEST(RunTask, AStopRequestEndsTheRunAfterAWholePeriod) {
   EXPECT_NEAR(full.summary.end_time, 0.2, 1e-9);
 }
 
+TEST(Safety, TheEnvelopeIsWhereTheSpringsForceIsOneThePlatformCanProduce) {
+  ImpedanceParams p = ImpedanceParams::paper();  // K_v linear 15 N/m
+  const RigidBodyParams body;                     // 4.4 kg
+  EXPECT_EQ(reference_envelope_distance(p, body), std::numeric_limits<double>::infinity());
+  p.wrench_limit = fully_actuated_wrench_limit();  // 45, 45, 90 N
+  const double weight = body.mass * body.gravity;
+  EXPECT_NEAR(reference_envelope_distance(p, body), std::min(45.0, 90.0 - weight) / 15.0, 1e-12);
+  p.stiffness.topLeftCorner<3, 3>() = 30.0 * Eigen::Matrix3d::Identity();
+  EXPECT_NEAR(reference_envelope_distance(p, body), std::min(45.0, 90.0 - weight) / 30.0, 1e-12);
+  (*p.wrench_limit)[2] = weight;  // no margin over the weight: still room to lead
+  EXPECT_EQ(reference_envelope_distance(p, body), 0.05);
+  EXPECT_EQ(reference_envelope_min_height(0.2, 0.3), 0.5);
+}
+
+TEST(Safety, TasksBoundTheWrenchAndKeepTheReferenceInItsEnvelopeInEveryMode) {
+  const DoorTask door = make_door_task(DoorWorldParams{});
+  ASSERT_TRUE(door.task.world.impedance.wrench_limit.has_value());
+  EXPECT_EQ(*door.task.world.impedance.wrench_limit, fully_actuated_wrench_limit());
+  const DoorWorldParams& w = door.task.world;
+  const double expected = reference_envelope_distance(w.impedance, w.body);
+  for (const auto mode : {runtime::Mode::approach, runtime::Mode::interaction,
+                          runtime::Mode::retreat}) {
+    const DoorCost cost = door.task.cost_for_mode(mode, 0.0, door.task.start);
+    const auto& envelope = cost.term<ReferenceEnvelopeCost>();
+    EXPECT_EQ(envelope.max_distance, expected);
+    EXPECT_EQ(envelope.min_height, w.physics.floor_height + w.geometry.body_height);
+    EXPECT_GT(envelope.weight, 0.0);
+    EXPECT_EQ(cost.stage_weights[DoorCost::index("envelope")], 1.0) << runtime::to_string(mode);
+  }
+  DoorTaskSettings unbounded;
+  unbounded.wrench_limit.reset();
+  EXPECT_FALSE(make_door_task(DoorWorldParams{}, unbounded).task.world.impedance.wrench_limit);
+  ValveTaskSettings valve;
+  const ValveTask v = make_valve_task(ValveWorldParams{}, valve,
+                                      [](double, const InteractionState&) { return 0.0; }, {});
+  EXPECT_EQ(*v.world.impedance.wrench_limit, fully_actuated_wrench_limit());
+}
+
+TEST(Safety, ContactBeyondTheHooksIsJudged) {
+  TaskRun run;
+  const auto add = [&run](double t, bool platform, bool rod, bool floor) {
+    TaskSample s;
+    s.time = t;
+    s.state.platform_contact = platform;
+    s.state.rod_contact = rod;
+    s.state.floor_contact = floor;
+    run.samples.push_back(s);
+  };
+  for (int i = 0; i < 100; ++i) add(0.004 * i, false, i >= 10 && i < 20, false);  // 44 ms graze
+  TaskCriterion c = contact_criterion(run, "valve");
+  EXPECT_TRUE(c.passed) << c.detail;
+  EXPECT_EQ(c.name, "only the hook touched the valve");
+  EXPECT_NE(c.detail.find("grazes of the rod (10 periods"), std::string::npos) << c.detail;
+  ContactCriterionSettings strict;
+  strict.rod_graze_time = 0.01;
+  EXPECT_FALSE(contact_criterion(run, "valve", strict).passed);
+  run.samples[50].state.floor_contact = true;
+  c = contact_criterion(run, "valve");
+  EXPECT_FALSE(c.passed);
+  EXPECT_NE(c.detail.find("the AM touched the floor (first at t = 0.20 s, 1 periods)"),
+            std::string::npos)
+      << c.detail;
+  run.samples[60].state.platform_contact = true;
+  EXPECT_NE(contact_criterion(run, "door").detail.find("the platform touched the door"),
+            std::string::npos);
+  // A rod that rests on the object for longer than a graze fails.
+  TaskRun rest;
+  for (int i = 0; i < 300; ++i) {
+    TaskSample s;
+    s.time = 0.004 * i;
+    s.state.rod_contact = i >= 50;
+    rest.samples.push_back(s);
+  }
+  c = contact_criterion(rest, "valve");
+  EXPECT_FALSE(c.passed);
+  EXPECT_NE(c.detail.find("the rod rested on the valve for 1.00 s from t = 0.20 s"),
+            std::string::npos)
+      << c.detail;
+}
+
 TEST(DoorTask, ANonFiniteMeasureIsAFailureNeverAPass) {
   DoorTask door = make_door_task(DoorWorldParams{});
   door.task.modes.update(door.task.start, 0.0);

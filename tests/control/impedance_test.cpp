@@ -276,6 +276,24 @@ TEST(Impedance, WrenchLimitSaturatesEachAxis) {
     EXPECT_LE(std::abs(w[i]), (*p.wrench_limit)[i]);
     EXPECT_EQ(w[i], std::clamp(w_free[i], -(*p.wrench_limit)[i], (*p.wrench_limit)[i]));
   }
+  // saturate() is the same bound for a wrench changed after wrench(); saturated() says when
+  // a component sits on it.
+  EXPECT_EQ(limited.saturate(w_free), w);
+  EXPECT_TRUE(limited.saturated(w));
+  EXPECT_FALSE(limited.saturated(0.5 * *p.wrench_limit));
+  EXPECT_FALSE(free.saturated(w_free));
+  EXPECT_EQ(free.saturate(w_free), w_free);
+}
+
+TEST(Impedance, ThePlatformsBoundsHoldItsWeightOnEveryAxis) {
+  // An omnidirectional platform holds its weight in any orientation (fully_actuated_wrench_limit).
+  const Vector6d limit = amppi::fully_actuated_wrench_limit();
+  const RigidBodyParams body;
+  for (int i = 0; i < 3; ++i) EXPECT_GE(limit[i], body.mass * body.gravity);
+  EXPECT_GE(limit[2], 2.0 * body.mass * body.gravity);
+  ImpedanceParams p = ImpedanceParams::paper();
+  p.wrench_limit = limit;
+  EXPECT_NO_THROW(p.validate());
 }
 
 void expect_invalid(const ImpedanceParams& p, const std::string& field) {

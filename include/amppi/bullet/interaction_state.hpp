@@ -26,8 +26,11 @@ struct InteractionState {
   Eigen::Vector3d hook_force = Eigen::Vector3d::Zero();
   bool hook_contact = false;      ///< the hook touched the object during the last step
   /// The platform or the rod touched the object, or any part of the AM touched the floor,
-  /// during the last step.
+  /// during the last step: platform_contact || rod_contact || floor_contact.
   bool unwanted_contact = false;
+  bool platform_contact = false;  ///< the platform touched the object during the last step
+  bool rod_contact = false;       ///< the rod touched the object during the last step
+  bool floor_contact = false;     ///< any part of the AM touched the floor during the last step
   /// The smallest gap between the AM's platform or rod and the object during the last step
   /// [m]: 0 while they touch; gaps wider than the physics engine's contact threshold
   /// (kClearanceHorizon) read as that threshold. Bullet reports a gap only for the contact

@@ -154,6 +154,9 @@ class InteractionWorld {
     state_.hook_force.setZero();
     state_.hook_contact = false;
     state_.unwanted_contact = false;
+    state_.platform_contact = false;
+    state_.rod_contact = false;
+    state_.floor_contact = false;
     state_.unwanted_clearance = State::kClearanceHorizon;
     broken_ = !(x.body.position.allFinite() && x.body.attitude.allFinite() &&
                 x.body.linear_velocity.allFinite() && x.body.angular_velocity.allFinite() &&
@@ -275,7 +278,9 @@ class InteractionWorld {
   struct Tally {
     btVector3 hook_impulse{0.0, 0.0, 0.0};  // on the object, by the hook
     bool hook_contact = false;
-    bool unwanted_contact = false;
+    bool platform_contact = false;  // on the object
+    bool rod_contact = false;       // on the object
+    bool floor_contact = false;     // any part
     btScalar unwanted_clearance = State::kClearanceHorizon;  // platform or rod to the object
   };
 
@@ -359,7 +364,15 @@ class InteractionWorld {
             tally.hook_impulse += am_first ? -on_body0 : on_body0;
             tally.hook_contact = tally.hook_contact || touching;
           } else {
-            if (touching) tally.unwanted_contact = true;
+            if (touching) {
+              if (other != bullet_detail::kObject) {
+                tally.floor_contact = true;
+              } else if (part == bullet_detail::kPlatform) {
+                tally.platform_contact = true;
+              } else {
+                tally.rod_contact = true;  // kRod: the hook's part went to the branch above
+              }
+            }
             if (other == bullet_detail::kObject) {
               const btScalar gap = touching ? btScalar(0) : std::max(p.getDistance(), btScalar(0));
               tally.unwanted_clearance = std::min(tally.unwanted_clearance, gap);
@@ -381,7 +394,10 @@ class InteractionWorld {
     state_.object_rate = s.object.rate();
     state_.hook_force = to_eigen(tally.hook_impulse) / duration;
     state_.hook_contact = tally.hook_contact;
-    state_.unwanted_contact = tally.unwanted_contact;
+    state_.platform_contact = tally.platform_contact;
+    state_.rod_contact = tally.rod_contact;
+    state_.floor_contact = tally.floor_contact;
+    state_.unwanted_contact = tally.platform_contact || tally.rod_contact || tally.floor_contact;
     state_.unwanted_clearance = tally.unwanted_clearance;
     update_geometry();
     if (!state_.all_finite()) break_down();

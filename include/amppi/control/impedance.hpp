@@ -20,6 +20,19 @@
 
 namespace amppi {
 
+/// Per-axis bounds |w_c,i| <= limit_i on the command wrench, [force; torque] in F_B [N, N m], of a
+/// fully-actuated platform of the paper's class, which says only that the AM is "controlled by
+/// arbitrary bounded forces and torques": its omnidirectional tiltrotor hexacopter (Sec. V,
+/// [21]) can hold its weight in any orientation, so it has at least m g = 43 N (Table I's 4.4 kg)
+/// along every body axis: 45 N along x_B and y_B, twice the weight along z_B (90 N), and 10 N m
+/// in roll and pitch, 5 N m in yaw, several times what Table I's attitude gains ask for at
+/// 0.1 rad of error (docs/tuning.md). Symmetric, as ImpedanceParams::wrench_limit is.
+inline Vector6d fully_actuated_wrench_limit() {
+  Vector6d limit;
+  limit << 45.0, 45.0, 90.0, 10.0, 10.0, 5.0;
+  return limit;
+}
+
 /// J_v, D_v, K_v of eq. (8), an optional bound on the command wrench, and the feedforward form.
 /// The defaults are Table I: J_v = J of the default RigidBodyParams, D_v = blkdiag(5 I, 15 I),
 /// K_v = blkdiag(15 I, 60 I).
@@ -107,6 +120,17 @@ class ImpedanceController {
 
   /// The impedance parameters J_v, D_v, K_v.
   const ImpedanceParams& params() const { return params_; }
+
+  /// w saturated to params().wrench_limit (w itself when there is none): for a wrench that
+  /// terms outside eq. (10) changed after wrench() bounded it.
+  [[nodiscard]] Vector6d saturate(const Vector6d& w) const {
+    return limit_ ? Vector6d(w.cwiseMax(-*limit_).cwiseMin(*limit_)) : w;
+  }
+  /// Whether w has a component at its bound of params().wrench_limit (false without one).
+  [[nodiscard]] bool saturated(const Vector6d& w) const {
+    if (!limit_) return false;
+    return ((w.cwiseAbs() - *limit_).array() >= -1e-9 * limit_->array()).any();
+  }
   /// The rigid-body model of eqs. (3)-(4) whose parameters the controller assumes.
   const RigidBody& body() const { return body_; }
 

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -299,17 +300,46 @@ struct PullCost {
   }
 };
 
+/// The reference's envelope (not in the paper): 0 while the reference position r_r lies within
+/// `max_distance` of the AM's position r_B and at least `min_height` above F_W's origin plane,
+/// else `weight` times the distance outside, |r_r - r_B| - max_distance plus min_height - r_r,z.
+///
+/// Why: nothing else keeps the planned reference near the AM. Pressed against an object or the
+/// floor, the AM no longer follows its reference, and a rollout that drives r_r on costs nothing
+/// more until the spring's force K_v |r_r - r_B| exceeds what the platform can produce: a valve
+/// run's reference dived metres below the floor while the AM sat on the wheel. With
+/// max_distance = F_max / K_v (the tasks' default, reference_envelope) the spring never asks for
+/// more than the platform's bound, and the rollouts, which simulate exactly what is released,
+/// keep the reference where the controller can follow it. Linear outside the envelope, so that
+/// it pulls a stray reference back as hard from 1 cm out as from 1 m.
+struct ReferenceEnvelopeCost {
+  /// Its name in a TermCost.
+  static constexpr std::string_view name = "envelope";
+  double weight = 1000.0;  ///< per metre outside, per step [1/m]
+  double max_distance = std::numeric_limits<double>::infinity();  ///< |r_r - r_B| [m]
+  double min_height = -std::numeric_limits<double>::infinity();   ///< r_r,z [m]
+
+  /// The envelope cost at x, from x.reference.position and x.body.position.
+  template <class State>
+  double operator()(const State& x) const {
+    const double beyond = (x.reference.position - x.body.position).norm() - max_distance;
+    const double below = min_height - x.reference.position.z();
+    return weight * (std::max(0.0, beyond) + std::max(0.0, below));
+  }
+};
+
 /// The door task's cost in interaction mode, Table II: Q_d 100, d_min 0.03 m, Q_f 1, Q_o 150
 /// with o* = 90 deg, Q_or 100, Q_pos 0, Q_att 0; plus floor clearance and unwanted contact.
 /// Terms, in order: pose (17), object (18), distance (19), force (20), orthogonality (21),
-/// floor, contact, tilt (off), pull (off). Weights live in each term; the TermCost stage weights (all 1) switch terms
-/// on and off (e.g. for the approach and retreat modes).
+/// floor, contact, tilt (off), pull (off), envelope (unbounded). Weights live in each term; the
+/// TermCost stage weights (all 1) switch terms on and off (e.g. for the approach and retreat
+/// modes).
 template <class State>
 class DoorCostFor
     : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, OrthogonalityCost,
-                      FloorCost, UnwantedContactCost, TiltCost, PullCost> {
+                      FloorCost, UnwantedContactCost, TiltCost, PullCost, ReferenceEnvelopeCost> {
   using Base = TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, OrthogonalityCost,
-                        FloorCost, UnwantedContactCost, TiltCost, PullCost>;
+                        FloorCost, UnwantedContactCost, TiltCost, PullCost, ReferenceEnvelopeCost>;
 
  public:
   DoorCostFor()
@@ -317,25 +347,26 @@ class DoorCostFor
              ObjectCost{.reference = std::numbers::pi / 2, .weight = 150.0},
              DistanceCost{.weight = 100.0, .threshold = 0.03}, ForceCost{.weight = 1.0},
              OrthogonalityCost{.weight = 100.0}, FloorCost{}, UnwantedContactCost{}, TiltCost{},
-             PullCost{}) {}
+             PullCost{}, ReferenceEnvelopeCost{}) {}
 };
 
 /// The valve task's cost in interaction mode, Table II: Q_d 100, d_min 0.08 m, Q_f 1, Q_o 1
 /// (o* = 0, set it), Q_pos 0, Q_att 10; plus floor clearance and unwanted contact. Terms, in
 /// order: pose (17), object (18), distance (19), force (20), floor, contact, tilt (off), pull
-/// (off).
+/// (off), envelope (unbounded).
 template <class State>
-class ValveCostFor : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost,
-                                     FloorCost, UnwantedContactCost, TiltCost, PullCost> {
+class ValveCostFor
+    : public TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, FloorCost,
+                      UnwantedContactCost, TiltCost, PullCost, ReferenceEnvelopeCost> {
   using Base = TermCost<State, PoseCost, ObjectCost, DistanceCost, ForceCost, FloorCost,
-                        UnwantedContactCost, TiltCost, PullCost>;
+                        UnwantedContactCost, TiltCost, PullCost, ReferenceEnvelopeCost>;
 
  public:
   ValveCostFor()
       : Base(PoseCost{.position_weight = 0.0, .attitude_weight = 10.0},
              ObjectCost{.reference = 0.0, .weight = 1.0},
              DistanceCost{.weight = 100.0, .threshold = 0.08}, ForceCost{.weight = 1.0},
-             FloorCost{}, UnwantedContactCost{}, TiltCost{}, PullCost{}) {}
+             FloorCost{}, UnwantedContactCost{}, TiltCost{}, PullCost{}, ReferenceEnvelopeCost{}) {}
 };
 
 /// The costs on the Bullet worlds' state.

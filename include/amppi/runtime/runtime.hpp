@@ -609,6 +609,7 @@ class Runtime {
     if (weight_correction_ != 0.0) {
       wrench_.template head<3>() +=
           estimate_.body.attitude.transpose() * Eigen::Vector3d(0.0, 0.0, weight_correction_);
+      wrench_ = controller_.saturate(wrench_);  // the platform's bounds hold for the sum too
     }
     applied_vertical_force_ = (estimate_.body.attitude * wrench_.template head<3>()).z();
     if (on_tick) {

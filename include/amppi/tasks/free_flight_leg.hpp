@@ -32,8 +32,8 @@ struct FreeFlightWeights {
 };
 
 /// `interaction` (a TermCost with pose, force, floor and contact terms: DoorCost, ValveCost)
-/// turned into the free-flight cost towards `goal`: only those four terms, with the
-/// free-flight weights; the contact term keeps its weight and margin.
+/// turned into the free-flight cost towards `goal`: only those four terms and the reference's
+/// envelope, with the free-flight weights; the contact and envelope terms keep their settings.
 template <class Cost>
 Cost free_flight_cost(Cost interaction, const InteractionState& goal, const FreeFlightWeights& w) {
   Cost cost = std::move(interaction);
@@ -43,6 +43,7 @@ Cost free_flight_cost(Cost interaction, const InteractionState& goal, const Free
   cost.set_weight("force", 1.0);
   cost.set_weight("floor", 1.0);
   cost.set_weight("contact", 1.0);
+  cost.set_weight("envelope", 1.0);
   cost.template term<ForceCost>().weight = w.q_f;
   auto& pose = cost.template term<PoseCost>();
   pose.position_weight = w.q_pos;
