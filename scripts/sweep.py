@@ -49,8 +49,16 @@ DEFAULT_BUILD = os.path.join(ROOT, "build", "release")
 EXAMPLES = {"door": "door", "valve": "valve", "valve_disturbance": "valve_disturbance"}
 CRITERION = re.compile(r"^\s*\[(PASS|FAIL)\] ([^:]+): (.*)$")
 SIMULATED = re.compile(r"^\S+: ([0-9.]+) s simulated")
+# What a scene's log says of its safety (safety_of): the largest distance of the reference from
+# the AM and its lowest height, how long it was outside its envelope, how long the AM touched
+# the floor and whether it landed (rested on it for LANDING_SECONDS at a stretch), and how long
+# the wrench was at the platform's bound. Empty where the log has no such columns.
+SAFETY_FIELDS = ["max_reference_distance", "min_reference_height", "outside_envelope_seconds",
+                 "floor_contact_seconds", "landed", "saturated_seconds"]
+LANDING_SECONDS = 0.5
 ROW_FIELDS = ["family", "index", "scene", "example", "passed", "failed_criteria", "details",
-              "exit_code", "wall_seconds", "simulated_seconds", "parameters", "command"]
+              "exit_code", "wall_seconds", "simulated_seconds"] + SAFETY_FIELDS + [
+              "parameters", "command"]
 
 # A family's name becomes a folder and file names under --out: no separators, no "..".
 FAMILY_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,99}")
@@ -583,6 +591,71 @@ def _end(proc):
         return "", ""
 
 
+def _envelope_of(meta_path):
+    """(envelope distance, lowest height) the run used, from its _meta.json's resolved config;
+    None for either that it does not give."""
+    try:
+        with open(meta_path, encoding="utf-8") as f:
+            task = json.load(f).get("config", {}).get("task", {})
+    except (OSError, ValueError, RecursionError, AttributeError):
+        return None, None
+    if not isinstance(task, dict):
+        return None, None
+    values = [task.get(k) for k in ("envelope_distance", "envelope_min_height")]
+    return tuple(v if _is_number(v) else None for v in values)
+
+
+def safety_of(log_path):
+    """SAFETY_FIELDS of a scene's log (a dict of strings; empty where the log lacks a column)."""
+    empty = {k: "" for k in SAFETY_FIELDS}
+    try:
+        with open(log_path, newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            fields = set(reader.fieldnames or [])
+            pose = {"time", "x", "y", "z", "ref_x", "ref_y", "ref_z"}
+            if not pose <= fields:
+                return empty
+            stem = log_path[:-4] if log_path.endswith(".csv") else log_path
+            distance_bound, height_bound = _envelope_of(stem + "_meta.json")
+            largest, lowest = 0.0, math.inf
+            outside = floor = saturated = 0.0
+            landed, stretch = False, None
+            previous = None
+            for r in reader:
+                try:
+                    t = float(r["time"])
+                    body = [float(r[k]) for k in ("x", "y", "z")]
+                    ref = [float(r[k]) for k in ("ref_x", "ref_y", "ref_z")]
+                except (TypeError, ValueError):
+                    return empty
+                dt = t - previous if previous is not None else 0.0
+                previous = t
+                d = math.dist(body, ref)
+                largest, lowest = max(largest, d), min(lowest, ref[2])
+                if ((distance_bound is not None and d > distance_bound + 1e-9) or
+                        (height_bound is not None and ref[2] < height_bound - 1e-9)):
+                    outside += dt
+                on_floor = r.get("floor_contact") == "1"
+                if on_floor:
+                    floor += dt
+                    stretch = t if stretch is None else stretch
+                    landed = landed or t - stretch >= LANDING_SECONDS
+                else:
+                    stretch = None
+                if r.get("saturated") == "1":
+                    saturated += dt
+    except (OSError, ValueError, csv.Error):
+        return empty
+    if previous is None:
+        return empty
+    out = {"max_reference_distance": f"{largest:.3f}", "min_reference_height": f"{lowest:.3f}",
+           "outside_envelope_seconds": f"{outside:.3f}" if distance_bound is not None else "",
+           "floor_contact_seconds": f"{floor:.3f}" if "floor_contact" in fields else "",
+           "landed": str(int(landed)) if "floor_contact" in fields else "",
+           "saturated_seconds": f"{saturated:.3f}" if "saturated" in fields else ""}
+    return out
+
+
 def run_scene(scene, build, out, timeout, running=None):
     """The scene's row, or None when it was ended by a stop request (it has no verdict)."""
     running = running or _Scenes()
@@ -624,12 +697,14 @@ def run_scene(scene, build, out, timeout, running=None):
         details.append(" | ".join(text.strip().splitlines()[-3:]))
     with open(os.path.join(out, scene["family"], scene["scene"] + ".txt"), "w") as f:
         f.write(shlex.join(cmd) + "\n\n" + text)
-    return {"family": scene["family"], "index": scene["index"], "scene": scene["scene"],
-            "example": scene["example"], "passed": int(code == 0),
-            "failed_criteria": "; ".join(failed), "details": " || ".join(details),
-            "exit_code": code, "wall_seconds": f"{wall:.1f}",
-            "simulated_seconds": simulated, "parameters": json.dumps(scene["parameters"]),
-            "command": shlex.join(cmd)}
+    row = {"family": scene["family"], "index": scene["index"], "scene": scene["scene"],
+           "example": scene["example"], "passed": int(code == 0),
+           "failed_criteria": "; ".join(failed), "details": " || ".join(details),
+           "exit_code": code, "wall_seconds": f"{wall:.1f}",
+           "simulated_seconds": simulated, "parameters": json.dumps(scene["parameters"]),
+           "command": shlex.join(cmd)}
+    row.update(safety_of(os.path.join(out, scene["family"], scene["scene"] + ".csv")))
+    return row
 
 
 def parse_shard(text):
@@ -885,6 +960,26 @@ def summarize(out, data=None, min_success=None):
         passed_total += passed
     lines.append(f"| **all** | | {total} | {passed_total} | "
                  f"{100.0 * passed_total / total:.0f} % | |")
+    lines += ["", "Safety, over each family's scenes (from the logs; - where a log lacks it):", "",
+              "| family | largest reference-to-AM distance [m] | lowest reference [m] | "
+              "scenes outside the envelope | scenes touching the floor | landings | "
+              "most time at the wrench bound [s] |",
+              "|---|---|---|---|---|---|---|"]
+    for name, rs in families.items():
+        def numbers(key):
+            return [float(r[key]) for r in rs if r.get(key, "") not in ("", None)]
+
+        def shown(values, pick, fmt="%.2f"):
+            return fmt % pick(values) if values else "-"
+
+        def scenes_with(key):
+            values = numbers(key)
+            return str(sum(1 for v in values if v > 0)) if values else "-"
+        lines.append(f"| {name} | {shown(numbers('max_reference_distance'), max)} | "
+                     f"{shown(numbers('min_reference_height'), min)} | "
+                     f"{scenes_with('outside_envelope_seconds')} | "
+                     f"{scenes_with('floor_contact_seconds')} | {scenes_with('landed')} | "
+                     f"{shown(numbers('saturated_seconds'), max)} |")
     text = "\n".join(lines)
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write(text + "\n")

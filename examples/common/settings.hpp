@@ -8,6 +8,9 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "amppi/core/config.hpp"
 #include "amppi/runtime/runtime.hpp"
@@ -70,6 +73,35 @@ inline void check_run_work(const SolverConfig& s, const runtime::RuntimeConfig& 
       << ", seconds of computing for a plan due every release period)";
     throw ConfigError(m.str());
   }
+}
+
+/// The disturbances of a run, as every task reads them: disturbance.count forces
+/// disturbance.force [N, F_W] on the hook, each disturbance.duration long, the first starting at
+/// disturbance.first, the next disturbance.period after it [s]; `defaults` gives the defaults
+/// (count 0: none, the door's and the valve's runs; the valve-disturbance experiment's three).
+struct DisturbanceDefaults {
+  int count = 0;
+  double first = 8.0;
+  double period = 10.0;
+  double duration = 1.5;
+  Eigen::Vector3d force{0.0, 0.0, 8.0};
+};
+inline std::vector<runtime::Disturbance> read_disturbances(Config& c,
+                                                           const DisturbanceDefaults& d = {}) {
+  const int count = c.get<int>("disturbance.count", d.count, between(0, 1000));
+  const double first = c.get<double>("disturbance.first", d.first, non_negative());
+  const double period = c.get<double>("disturbance.period", d.period, positive());
+  const double duration = c.get<double>("disturbance.duration", d.duration, positive());
+  const Eigen::Vector3d force = c.get_vector3("disturbance.force", d.force);
+  if (!force.allFinite()) {
+    throw ConfigError(c.source() + ": disturbance.force is not finite");
+  }
+  std::vector<runtime::Disturbance> out;
+  for (int i = 0; i < count; ++i) {
+    const double start = first + period * i;
+    out.push_back({start, start + duration, force});
+  }
+  return out;
 }
 
 /// Longest run the examples accept for task.duration [s] (about 11.6 days): the runtime counts

@@ -165,6 +165,7 @@ int main(int argc, char** argv) {
     runtime::RuntimeConfig rt = read_runtime(config, options.realtime);
     // Approach + interaction + retreat, each at most its timeout.
     rt.duration = config.get<double>("task.duration", 40.0, run_duration());
+    rt.disturbances = read_disturbances(config);  // none unless disturbance.count is set
     const int log_every = config.get<int>("log.every", 1, at_least(1));
     if (finish_config(config, options, "amppi_door")) return 0;
 

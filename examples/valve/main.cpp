@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
     const SolverConfig solver = read_solver(config, 4.0, 1.0);
     runtime::RuntimeConfig rt = read_runtime(config, options.realtime);
     rt.duration = config.get<double>("task.duration", 8.0 + interaction.max_time + 6.0, run_duration());
+    rt.disturbances = read_disturbances(config);  // none unless disturbance.count is set
     const int log_every = config.get<int>("log.every", 1, at_least(1));
     if (finish_config(config, options, "amppi_valve")) return 0;
 

@@ -22,11 +22,9 @@ int main(int argc, char** argv) {
     const double rate = config.get<double>("task.reference_rate", 0.4, positive());
     const double lead = config.get<double>("task.reference_lead", 0.5, non_negative());
     const double interaction_time = config.get<double>("task.interaction_duration", 40.0, positive());
-    const int count = config.get<int>("disturbance.count", 3, at_least(1));
-    const double first = config.get<double>("disturbance.first", 8.0, positive());
-    const double every = config.get<double>("disturbance.period", 10.0, positive());
-    const double length = config.get<double>("disturbance.duration", 1.5, positive());
-    const Eigen::Vector3d force = config.get_vector3("disturbance.force", {0.0, 0.0, 8.0});
+    // The paper's lifts: three of 8 N upwards, 1.5 s each, 10 s apart from 8 s on.
+    const std::vector<runtime::Disturbance> disturbances =
+        read_disturbances(config, {.count = 3});
     const double resume_window = config.get<double>("task.resume_window", 5.0, positive());
     const double resume_angle = config.get<double>("task.resume_angle", 0.5, positive());
 
@@ -46,13 +44,13 @@ int main(int argc, char** argv) {
     const int log_every = config.get<int>("log.every", 1, at_least(1));
     if (finish_config(config, options, "amppi_valve_disturbance")) return 0;
     // Disturbances are timed from the start of the run; the approach takes a few seconds.
-    for (int i = 0; i < count; ++i) {
-      const double a = first + every * i;
-      rt.disturbances.push_back({a, a + length, force});
-    }
+    rt.disturbances = disturbances;
 
-    std::printf("valve_disturbance: o* advancing at %.2f rad/s, %d disturbances of %.1f N for %.1f s\n",
-                rate, count, force.norm(), length);
+    const double force = disturbances.empty() ? 0.0 : disturbances.front().force.norm();
+    const double length =
+        disturbances.empty() ? 0.0 : disturbances.front().end - disturbances.front().start;
+    std::printf("valve_disturbance: o* advancing at %.2f rad/s, %zu disturbances of %.1f N for %.1f s\n",
+                rate, disturbances.size(), force, length);
     const RunRecord run = run_experiment(task, scene.meta, options, solver, rt, log_every,
                                          config.resolved());
     print_timing(run);
