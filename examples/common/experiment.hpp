@@ -84,31 +84,31 @@ void read_manipulator(Config& c, WorldParams& w) {
 /// default): controller.max_force and controller.max_torque, in F_B.
 inline Vector6d read_wrench_limit(Config& c) {
   const Vector6d limit = fully_actuated_wrench_limit();
-  const auto three = [&c](const std::string& key, const Eigen::Vector3d& fallback) {
-    const std::vector<double> v =
-        c.get_numbers(key, {fallback.x(), fallback.y(), fallback.z()}, positive());
+  const auto three = [&c](const std::string& key, const std::vector<double>& v) {
     if (v.size() != 3) {
       throw ConfigError(c.source() + ": " + key + " has " + std::to_string(v.size()) +
                         " numbers (it should be [x, y, z], in F_B)");
     }
     return Eigen::Vector3d(v[0], v[1], v[2]);
   };
+  const std::vector<double> force =
+      c.get_numbers("controller.max_force", {limit[0], limit[1], limit[2]}, positive());
+  const std::vector<double> torque =
+      c.get_numbers("controller.max_torque", {limit[3], limit[4], limit[5]}, positive());
   Vector6d bound;
-  bound << three("controller.max_force", limit.head<3>()),
-      three("controller.max_torque", limit.tail<3>());
+  bound << three("controller.max_force", force), three("controller.max_torque", torque);
   return bound;
 }
 
 /// The safety settings every task reads (tasks/safety.hpp): the wrench bounds
-/// (read_wrench_limit), weights.OBJECT.Q_envelope, task.envelope_distance (default F_max / K_v
-/// of `impedance`, the task's, with those bounds), task.envelope_min_height and
-/// task.rod_graze_time.
-template <class WorldParams, class TaskSettings>
-void read_safety(Config& c, const std::string& object, const WorldParams& w,
-                 ImpedanceParams impedance, TaskSettings& t) {
+/// (read_wrench_limit), task.envelope_distance (default F_max / K_v of `impedance`, the task's,
+/// with those bounds), task.envelope_min_height and task.rod_graze_time; the envelope's weight
+/// is the task's own key (weights.door.Q_envelope, weights.valve.Q_envelope).
+template <class WorldParams>
+void read_safety(Config& c, const WorldParams& w, ImpedanceParams impedance,
+                 TaskSafetySettings& t) {
   t.wrench_limit = read_wrench_limit(c);
   impedance.wrench_limit = t.wrench_limit;
-  t.q_envelope = c.get<double>("weights." + object + ".Q_envelope", t.q_envelope, non_negative());
   t.envelope_distance = c.get<double>("task.envelope_distance",
                                       reference_envelope_distance(impedance, w.body), positive());
   t.envelope_min_height = c.get<double>(

@@ -113,10 +113,12 @@ inline ValveScenario make_valve_scenario(Config& c, const std::string& name,
   t.approach_from = c.get_choice("task.approach_from", "side", {"side", "above"}) == "above"
                         ? ValveTaskSettings::ApproachFrom::above
                         : ValveTaskSettings::ApproachFrom::side;
-  read_safety(c, "valve", w, w.impedance, t);
+  read_safety(c, w, w.impedance, t.safety);
+  t.safety.q_envelope =
+      c.get<double>("weights.valve.Q_envelope", t.safety.q_envelope, non_negative());
 
   ValveScenario s;
-  s.contact = t.contact;
+  s.contact = t.safety.contact;
   c.validated("task", [&] {
     s.task = make_valve_task(w, t, std::move(reference), std::move(interaction), plant);
   });

@@ -126,7 +126,9 @@ DoorScenario make_scenario(Config& c) {
   ImpedanceParams task_impedance = w.impedance;  // as make_door_task sets it
   task_impedance.stiffness.topLeftCorner<3, 3>() =
       *t.linear_stiffness * Eigen::Matrix3d::Identity();
-  read_safety(c, "door", w, task_impedance, t);
+  read_safety(c, w, task_impedance, t.safety);
+  t.safety.q_envelope =
+      c.get<double>("weights.door.Q_envelope", t.safety.q_envelope, non_negative());
 
   DoorScenario s;
   c.validated("task", [&] { s.door = make_door_task(w, t, plant); });

@@ -491,7 +491,7 @@ TEST(Safety, TasksBoundTheWrenchAndKeepTheReferenceInItsEnvelopeInEveryMode) {
     EXPECT_EQ(cost.stage_weights[DoorCost::index("envelope")], 1.0) << runtime::to_string(mode);
   }
   DoorTaskSettings unbounded;
-  unbounded.wrench_limit.reset();
+  unbounded.safety.wrench_limit.reset();
   EXPECT_FALSE(make_door_task(DoorWorldParams{}, unbounded).task.world.impedance.wrench_limit);
   ValveTaskSettings valve;
   const ValveTask v = make_valve_task(ValveWorldParams{}, valve,

@@ -7,6 +7,7 @@ long (`9**9**9**9`, `'a'*10**10`).
 
 usage: sweep_expressions_test.py REPOSITORY_ROOT
 """
+import json
 import math
 import os
 import sys
@@ -116,7 +117,9 @@ class ExpressionTest(unittest.TestCase):
     def test_the_shipped_families_load(self):
         code, out, err = support.run_sweep(ROOT, ["list", "--count", "3"])
         self.assertEqual(code, 0, err)
-        self.assertEqual(len(out.splitlines()), 39)
+        with open(os.path.join(ROOT, "sweeps", "families.json"), encoding="utf-8") as f:
+            families = json.load(f)["families"]
+        self.assertEqual(len(out.splitlines()), 3 * len(families))
 
 
 if __name__ == "__main__":

@@ -24,13 +24,13 @@ namespace amppi {
 /// fully-actuated platform of the paper's class, which says only that the AM is "controlled by
 /// arbitrary bounded forces and torques": its omnidirectional tiltrotor hexacopter (Sec. V,
 /// [21]) can hold its weight in any orientation, so it has at least m g = 43 N (Table I's 4.4 kg)
-/// along every body axis: 45 N along x_B and y_B, twice the weight along z_B (90 N); and 20 N m
-/// in roll and pitch, 10 N m in yaw, what holding a 30 N push on the hook at the end of the 0.6 m
-/// rod takes (with 10 N m a 24 N push rolled the AM over: docs/tuning.md). Symmetric, as
-/// ImpedanceParams::wrench_limit is.
+/// along every body axis: 45 N along x_B and y_B, twice the weight along z_B (90 N); and 10 N m
+/// in roll and pitch, 5 N m in yaw, several times what Table I's attitude gains ask for at 0.1 rad
+/// of error. A push on the hook beyond 10 N m / 0.6 m = 17 N at the end of the rod is then more
+/// than the platform can hold (docs/tuning.md). Symmetric, as ImpedanceParams::wrench_limit is.
 inline Vector6d fully_actuated_wrench_limit() {
   Vector6d limit;
-  limit << 45.0, 45.0, 90.0, 20.0, 20.0, 10.0;
+  limit << 45.0, 45.0, 90.0, 10.0, 10.0, 5.0;
   return limit;
 }
 

@@ -92,20 +92,8 @@ struct DoorTaskSettings {
   std::optional<double> success_angle;
   double clear_distance = 0.15;  ///< at the end, the hook at least this far from the handle [m]
 
-  // ---- safety, in every mode (tasks/safety.hpp) ----
-  /// The platform's bounds on the command wrench, set on the planner's model and the plant (the
-  /// runtime's controller is the model's); empty: the world's own. Why: a rollout must not plan
-  /// with forces the AM cannot produce, nor the plant be driven by them.
-  std::optional<Vector6d> wrench_limit = fully_actuated_wrench_limit();
-  /// ReferenceEnvelopeCost's weight [1/m]: per metre the reference strays outside its envelope.
-  double q_envelope = 1000.0;
-  /// The reference at most this far from the AM [m]; empty: reference_envelope_distance of the
-  /// task's impedance and the platform's wrench bound (F_max / K_v).
-  std::optional<double> envelope_distance;
-  /// The reference at least this high [m]; empty: the floor plus the platform's height.
-  std::optional<double> envelope_min_height;
-  /// How the criteria judge contact other than the hook's.
-  ContactCriterionSettings contact;
+  /// The wrench bounds, the reference's envelope and the contact criterion (tasks/safety.hpp).
+  TaskSafetySettings safety;
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
@@ -124,19 +112,7 @@ struct DoorTaskSettings {
     if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
     if (learn_resistance) learn_resistance->validate();
     free_flight.validate();
-    detail::require_non_negative(owner, "q_envelope", q_envelope);
-    if (envelope_distance) detail::require_positive(owner, "envelope_distance", *envelope_distance);
-    if (envelope_min_height && !std::isfinite(*envelope_min_height)) {
-      detail::fail_parameter(owner, "envelope_min_height", detail::to_text(*envelope_min_height),
-                             "finite");
-    }
-    contact.validate();
-    if (wrench_limit) {
-      for (int i = 0; i < 6; ++i) {
-        detail::require_positive(owner, "wrench_limit[" + std::to_string(i) + "]",
-                                 (*wrench_limit)[i]);
-      }
-    }
+    safety.validate();
     if (linear_stiffness) detail::require_positive(owner, "linear_stiffness", *linear_stiffness);
     if (linear_damping) detail::require_positive(owner, "linear_damping", *linear_damping);
     if (contact_margin > InteractionState::kClearanceHorizon) {
@@ -179,7 +155,7 @@ inline DoorTask make_door_task(DoorWorldParams world, const DoorTaskSettings& s 
     const Eigen::Matrix3d eye = Eigen::Matrix3d::Identity();
     if (s.linear_stiffness) p.impedance.stiffness.topLeftCorner<3, 3>() = *s.linear_stiffness * eye;
     if (s.linear_damping) p.impedance.damping.topLeftCorner<3, 3>() = *s.linear_damping * eye;
-    if (s.wrench_limit) p.impedance.wrench_limit = *s.wrench_limit;
+    if (s.safety.wrench_limit) p.impedance.wrench_limit = *s.safety.wrench_limit;
   };
   world.object.distance_reference = s.distance_reference;
   set_linear_gains(world);
@@ -213,7 +189,7 @@ inline DoorTask make_door_task(DoorWorldParams world, const DoorTaskSettings& s 
   out.reference = o_star;
   out.success_angle = success;
   out.clear_distance = s.clear_distance;
-  out.contact = s.contact;
+  out.contact = s.safety.contact;
 
   DoorWorld probe(world);
   const auto& door = probe.object();
@@ -246,12 +222,7 @@ inline DoorTask make_door_task(DoorWorldParams world, const DoorTaskSettings& s 
   pull.rate_scale = s.pull_rate_scale;
   pull.reference = o_star;
   // Every mode's cost derives from this one, so the envelope holds in all of them.
-  interaction.term<ReferenceEnvelopeCost>() = {
-      .weight = s.q_envelope,
-      .max_distance = s.envelope_distance.value_or(
-          reference_envelope_distance(world.impedance, world.body)),
-      .min_height = s.envelope_min_height.value_or(reference_envelope_min_height(
-          world.physics.floor_height, world.geometry.body_height))};
+  interaction.term<ReferenceEnvelopeCost>() = s.safety.envelope(world);
 
   // Waypoints from the door's geometry: the hook comes level with the top of the handle and
   // passes over it into the gap between bar and panel, its tip hook_below_handle_top below

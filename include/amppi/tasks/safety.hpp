@@ -1,15 +1,19 @@
-// What keeps a task's run safe, shared by every task: the reference's envelope derived from the
-// platform's wrench bounds (ReferenceEnvelopeCost's settings) and the criterion that judges
-// unwanted contact (the platform on the object, anything on the floor, the rod beyond a graze).
+// What keeps a task's run safe, shared by every task (TaskSafetySettings): the platform's wrench
+// bounds, the reference's envelope derived from them (ReferenceEnvelopeCost's settings) and the
+// criterion that judges unwanted contact (the platform on the object, anything on the floor, the
+// rod beyond a graze).
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <string>
 
+#include "amppi/control/detail/validation.hpp"
 #include "amppi/control/impedance.hpp"
+#include "amppi/costs/interaction.hpp"
 #include "amppi/control/rigid_body.hpp"
 #include "amppi/tasks/interaction_task.hpp"
 
@@ -48,6 +52,53 @@ struct ContactCriterionSettings {
   /// Throws std::invalid_argument unless rod_graze_time is finite and >= 0.
   void validate() const {
     detail::require_non_negative("ContactCriterionSettings", "rod_graze_time", rod_graze_time);
+  }
+};
+
+/// What every task's settings hold for its safety: the platform's wrench bounds, the reference's
+/// envelope (ReferenceEnvelopeCost, in every mode) and the contact criterion.
+struct TaskSafetySettings {
+  /// The platform's bounds on the command wrench, set on the planner's model and the plant (the
+  /// runtime's controller is the model's); empty: the world's own. Why: a rollout must not plan
+  /// with forces the AM cannot produce, nor the plant be driven by them.
+  std::optional<Vector6d> wrench_limit = fully_actuated_wrench_limit();
+  /// ReferenceEnvelopeCost's weight [1/m]: per metre the reference strays outside its envelope.
+  double q_envelope = 1000.0;
+  /// The reference at most this far from the AM [m]; empty: reference_envelope_distance of the
+  /// task's impedance and wrench bound (F_max / K_v).
+  std::optional<double> envelope_distance;
+  /// The reference at least this high [m]; empty: the floor plus the platform's height.
+  std::optional<double> envelope_min_height;
+  /// How the criteria judge contact other than the hook's.
+  ContactCriterionSettings contact;
+
+  /// Throws std::invalid_argument naming the first bad field.
+  void validate() const {
+    const char* owner = "TaskSafetySettings";
+    detail::require_non_negative(owner, "q_envelope", q_envelope);
+    if (envelope_distance) detail::require_positive(owner, "envelope_distance", *envelope_distance);
+    if (envelope_min_height && !std::isfinite(*envelope_min_height)) {
+      detail::fail_parameter(owner, "envelope_min_height", detail::to_text(*envelope_min_height),
+                             "finite");
+    }
+    contact.validate();
+    if (wrench_limit) {
+      for (int i = 0; i < 6; ++i) {
+        detail::require_positive(owner, "wrench_limit[" + std::to_string(i) + "]",
+                                 (*wrench_limit)[i]);
+      }
+    }
+  }
+
+  /// The envelope term for `world` (InteractionWorldParams, its impedance and wrench bound as
+  /// the task set them), the defaults filled in.
+  template <class WorldParams>
+  [[nodiscard]] ReferenceEnvelopeCost envelope(const WorldParams& world) const {
+    return {.weight = q_envelope,
+            .max_distance = envelope_distance.value_or(
+                reference_envelope_distance(world.impedance, world.body)),
+            .min_height = envelope_min_height.value_or(reference_envelope_min_height(
+                world.physics.floor_height, world.geometry.body_height))};
   }
 };
 

@@ -85,20 +85,8 @@ struct ValveTaskSettings {
   double approach_max_time = 8.0;  ///< [s]
   double retreat_max_time = 6.0;   ///< [s]
 
-  // ---- safety, in every mode (tasks/safety.hpp) ----
-  /// The platform's bounds on the command wrench, set on the planner's model and the plant (the
-  /// runtime's controller is the model's); empty: the world's own. Why: a rollout must not plan
-  /// with forces the AM cannot produce, nor the plant be driven by them.
-  std::optional<Vector6d> wrench_limit = fully_actuated_wrench_limit();
-  /// ReferenceEnvelopeCost's weight [1/m]: per metre the reference strays outside its envelope.
-  double q_envelope = 1000.0;
-  /// The reference at most this far from the AM [m]; empty: reference_envelope_distance of the
-  /// task's impedance and the platform's wrench bound (F_max / K_v).
-  std::optional<double> envelope_distance;
-  /// The reference at least this high [m]; empty: the floor plus the platform's height.
-  std::optional<double> envelope_min_height;
-  /// How the criteria judge contact other than the hook's.
-  ContactCriterionSettings contact;
+  /// The wrench bounds, the reference's envelope and the contact criterion (tasks/safety.hpp).
+  TaskSafetySettings safety;
 
   /// Throws std::invalid_argument naming the first bad field.
   void validate() const {
@@ -114,19 +102,7 @@ struct ValveTaskSettings {
     if (d_min) detail::require_non_negative(owner, "d_min", *d_min);
     if (learn_resistance) learn_resistance->validate();
     free_flight.validate();
-    detail::require_non_negative(owner, "q_envelope", q_envelope);
-    if (envelope_distance) detail::require_positive(owner, "envelope_distance", *envelope_distance);
-    if (envelope_min_height && !std::isfinite(*envelope_min_height)) {
-      detail::fail_parameter(owner, "envelope_min_height", detail::to_text(*envelope_min_height),
-                             "finite");
-    }
-    contact.validate();
-    if (wrench_limit) {
-      for (int i = 0; i < 6; ++i) {
-        detail::require_positive(owner, "wrench_limit[" + std::to_string(i) + "]",
-                                 (*wrench_limit)[i]);
-      }
-    }
+    safety.validate();
     if (insert_radius) detail::require_positive(owner, "insert_radius", *insert_radius);
     for (const auto& [field, value] :
          {std::pair{"hook_height", hook_height}, std::pair{"insert_depth", insert_depth}}) {
@@ -162,9 +138,9 @@ inline ValveTask make_valve_task(ValveWorldParams world, const ValveTaskSettings
                                  runtime::ModeRule<InteractionState> interaction,
                                  std::optional<ValveWorldParams> plant = std::nullopt) {
   s.validate();
-  if (s.wrench_limit) {
-    world.impedance.wrench_limit = *s.wrench_limit;
-    if (plant) plant->impedance.wrench_limit = *s.wrench_limit;
+  if (s.safety.wrench_limit) {
+    world.impedance.wrench_limit = *s.safety.wrench_limit;
+    if (plant) plant->impedance.wrench_limit = *s.safety.wrench_limit;
   }
   world.validate();
   if (plant) plant->validate();
@@ -213,12 +189,7 @@ inline ValveTask make_valve_task(ValveWorldParams world, const ValveTaskSettings
   interaction_cost.term<ForceCost>().weight = s.q_f;
   interaction_cost.term<UnwantedContactCost>().weight = s.q_contact;
   // Every mode's cost derives from this one, so the envelope holds in all of them.
-  interaction_cost.term<ReferenceEnvelopeCost>() = {
-      .weight = s.q_envelope,
-      .max_distance = s.envelope_distance.value_or(
-          reference_envelope_distance(world.impedance, world.body)),
-      .min_height = s.envelope_min_height.value_or(reference_envelope_min_height(
-          world.physics.floor_height, world.geometry.body_height))};
+  interaction_cost.term<ReferenceEnvelopeCost>() = s.safety.envelope(world);
   auto& pull = interaction_cost.term<PullCost>();
   pull.weight = s.q_pull;
   pull.max_force = s.pull_max_force;
