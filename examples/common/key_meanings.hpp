@@ -25,7 +25,7 @@ inline KeyMeaning key_meaning(std::string_view key) {
        {"horizontal distance from the body centre to the hook [m]",
         ""}},
       {"controller.max_force",
-       {"the platform's force bound along x_B, y_B, z_B, |w_c| <= it (a fully-actuated hexarotor's; docs/tuning.md) [N]",
+       {"the platform's force bound along x_B, y_B, z_B, |w_c| <= it (the paper's omnidirectional tiltrotor: its weight on every axis; docs/tuning.md) [N]",
         ""}},
       {"controller.max_torque",
        {"the platform's torque bound about x_B, y_B, z_B [N m]",

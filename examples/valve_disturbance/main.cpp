@@ -49,8 +49,9 @@ int main(int argc, char** argv) {
     const double force = disturbances.empty() ? 0.0 : disturbances.front().force.norm();
     const double length =
         disturbances.empty() ? 0.0 : disturbances.front().end - disturbances.front().start;
-    std::printf("valve_disturbance: o* advancing at %.2f rad/s, %zu disturbances of %.1f N for %.1f s\n",
-                rate, disturbances.size(), force, length);
+    std::printf(
+        "valve_disturbance: o* advancing at %.2f rad/s, %zu disturbances of %.1f N for %.1f s\n",
+        rate, disturbances.size(), force, length);
     const RunRecord run = run_experiment(task, scene.meta, options, solver, rt, log_every,
                                          config.resolved());
     print_timing(run);

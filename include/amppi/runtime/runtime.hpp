@@ -290,9 +290,9 @@ class Runtime {
   std::function<void(const ReleaseRecord&)> on_release;
 
   /// Throws std::invalid_argument for a bad configuration, a planner dt that is not a whole
-  /// number of plant ticks or is longer than the release period, or (Latency::fixed) a latency whose plans could not cover their
-  /// release: latency_margin x fixed_latency plus two release periods must fit in the
-  /// planner's horizon steps x dt.
+  /// number of plant ticks or is longer than the release period, or (Latency::fixed) a latency
+  /// whose plans could not cover their release: latency_margin x fixed_latency plus two release
+  /// periods must fit in the planner's horizon steps x dt.
   Runtime(Planner<M, C>& planner, P& plant, const ImpedanceController& controller,
           ModeMachine<State>& modes, CostForMode cost_for_mode, RuntimeConfig config)
       : planner_(planner),
