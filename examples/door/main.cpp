@@ -123,10 +123,7 @@ DoorScenario make_scenario(Config& c) {
       c.get<double>("task.approach_hook_weight", t.approach_hook_weight, non_negative());
   t.insert_tolerance = c.get<double>("task.insert_tolerance", t.insert_tolerance, positive());
   t.clear_distance = c.get<double>("task.clear_distance", t.clear_distance, positive());
-  ImpedanceParams task_impedance = w.impedance;  // as make_door_task sets it
-  task_impedance.stiffness.topLeftCorner<3, 3>() =
-      *t.linear_stiffness * Eigen::Matrix3d::Identity();
-  read_safety(c, w, task_impedance, t.safety);
+  read_safety(c, w, door_task_impedance(w.impedance, t), t.safety);
   t.safety.q_envelope =
       c.get<double>("weights.door.Q_envelope", t.safety.q_envelope, non_negative());
 

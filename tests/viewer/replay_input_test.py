@@ -38,6 +38,7 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
 import replay  # noqa: E402
 import synth  # noqa: E402
+from viewer_test import Failure, check  # noqa: E402  (the viewer tests' own)
 
 # A stand-in for viewer/dist/three-bundle.js, with the characters a real script has.
 BUNDLE = "/* three.js stand-in */ var THREE = { REVISION: '0' }; if (1 < 2 && 3 > 2) {}"
@@ -46,15 +47,6 @@ HOSTILE = ["<!--<script>", "<!--", "<script", "</script", "</SCRIPT >", "-->", "
            "@DATA@", "@APP@", "@THREE@", "@TITLE@", "@DATA@@APP@@THREE@@TITLE@", "&amp;",
            "&lt;", "]]>", "\u2028", "\u2029", "\x1b[2J", "\x07", "\x7f", "'", '"', "\\",
            "\\u003c", "\U0001f6aa", "`${x}`"]
-
-
-class Failure(Exception):
-    pass
-
-
-def check(condition, message):
-    if not condition:
-        raise Failure(message)
 
 
 def run_main(argv):

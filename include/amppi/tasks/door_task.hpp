@@ -144,6 +144,16 @@ struct DoorTask {
   ContactCriterionSettings contact;  ///< how "only the hook touched the door" judges
 };
 
+/// `impedance` as the door task sets it on its model and plant: the settings' linear stiffness
+/// and damping, and their wrench bound.
+inline ImpedanceParams door_task_impedance(ImpedanceParams impedance, const DoorTaskSettings& s) {
+  const Eigen::Matrix3d eye = Eigen::Matrix3d::Identity();
+  if (s.linear_stiffness) impedance.stiffness.topLeftCorner<3, 3>() = *s.linear_stiffness * eye;
+  if (s.linear_damping) impedance.damping.topLeftCorner<3, 3>() = *s.linear_damping * eye;
+  if (s.safety.wrench_limit) impedance.wrench_limit = *s.safety.wrench_limit;
+  return impedance;
+}
+
 /// The door task on `world` (the planner's model; the plant too unless `plant` is given, whose
 /// door and AM may differ: model mismatch). The settings' distance reference is set into both.
 /// Throws std::invalid_argument for invalid parameters or settings, or an o* or success angle
@@ -152,10 +162,7 @@ inline DoorTask make_door_task(DoorWorldParams world, const DoorTaskSettings& s 
                                std::optional<DoorWorldParams> plant = std::nullopt) {
   s.validate();
   const auto set_linear_gains = [&s](DoorWorldParams& p) {
-    const Eigen::Matrix3d eye = Eigen::Matrix3d::Identity();
-    if (s.linear_stiffness) p.impedance.stiffness.topLeftCorner<3, 3>() = *s.linear_stiffness * eye;
-    if (s.linear_damping) p.impedance.damping.topLeftCorner<3, 3>() = *s.linear_damping * eye;
-    if (s.safety.wrench_limit) p.impedance.wrench_limit = *s.safety.wrench_limit;
+    p.impedance = door_task_impedance(p.impedance, s);
   };
   world.object.distance_reference = s.distance_reference;
   set_linear_gains(world);
